@@ -203,7 +203,7 @@ RTE_FN float rteHenyeyGreenstein(float mu, float g)
  * = g (the mean cosine is kept); see rte::BuildPhaseTable. Both moments are linear in kappa, so
  * linear interpolation between table nodes keeps them exactly. Returns the HG parameter gamma
  * whose samples gave this kernel (used where directions are continuous). */
-RTE_FN float rtePhaseKernel(const RTE_CONSTANT float* table, float g, float* kappa)
+RTE_HOT_FN float rtePhaseKernel(const RTE_CONSTANT float* table, float g, float* kappa)
 {
   float t = (g + 1.0f) * 0.5f * (float)(RTE_PHASE_TABLE_SIZE - 1);
   t = RTE_FMIN(RTE_FMAX(t, 0.0f), (float)(RTE_PHASE_TABLE_SIZE - 1));
@@ -249,7 +249,7 @@ RTE_FN void rtePhaseWeightsToward(RteVec3 u, float gamma, float sx, float sy, fl
 /* ------------------------------------------------------------------ the iteration (eq. 10)
  * In-scattered radiance S_e = sum_d w I_d P(omega_d, omega_e) = sum_d kappa[class(d,e)] I_d.
  * Written as the total plus corrections so that it costs about 10 operations a direction. */
-RTE_FN void rteInScatter(const float* kappa, const float* incoming, float* inScattered)
+RTE_HOT_FN void rteInScatter(const float* kappa, const float* incoming, float* inScattered)
 {
   float total = 0.0f;
   RTE_UNROLL
@@ -290,7 +290,7 @@ RTE_FN void rteInScatter(const float* kappa, const float* incoming, float* inSca
 /* Opacity of the half step between the domain boundary and a boundary point: the lattice
  * points sit half a cell inside the domain, so light entering from the vacuum crosses only
  * half a step of medium before reaching them: 1 - e^(-tau/2) = 1 - sqrt(1 - alpha). */
-RTE_FN float rteHalfStepOpacity(float alpha) { return 1.0f - RTE_SQRT(1.0f - alpha); }
+RTE_HOT_FN float rteHalfStepOpacity(float alpha) { return 1.0f - RTE_SQRT(1.0f - alpha); }
 
 /* One Jacobi update of the media radiance at a point, the paper's eq. 10:
  *   L_e = (1 - alpha_e) I_e + alpha_e a S_e + Q_e,
@@ -303,7 +303,7 @@ RTE_FN float rteHalfStepOpacity(float alpha) { return 1.0f - RTE_SQRT(1.0f - alp
  * with Monte Carlo. For the directions in `inflowMask` (upstream neighbour outside: vacuum,
  * I = 0) the step inside the medium is half as long (rteHalfStepOpacity), and so are the
  * in-scattering and the source gathered along it. */
-RTE_FN void rteTransportUpdate(const float* incoming, const float* previous, int midpoint,
+RTE_HOT_FN void rteTransportUpdate(const float* incoming, const float* previous, int midpoint,
                                const float* source, const float* alpha, float albedo,
                                const float* kappa, int inflowMask, float* outgoing)
 {
@@ -330,7 +330,7 @@ RTE_FN void rteTransportUpdate(const float* incoming, const float* previous, int
 }
 
 /* The same for isotropic scattering (kappa = 1/12 for every class): S_e is the mean of M. */
-RTE_FN void rteTransportUpdateIsotropic(const float* incoming, const float* previous,
+RTE_HOT_FN void rteTransportUpdateIsotropic(const float* incoming, const float* previous,
                                         int midpoint, const float* source, const float* alpha,
                                         float albedo, int inflowMask, float* outgoing)
 {

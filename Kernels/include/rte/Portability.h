@@ -13,6 +13,7 @@
 #if defined(__OPENCL_VERSION__)
 /* ------------------------------------------------------------ OpenCL C */
 #define RTE_FN
+#define RTE_HOT_FN
 #define RTE_GLOBAL __global
 #define RTE_CONSTANT __constant
 #define RTE_EXP(x) exp(x)
@@ -29,6 +30,7 @@
 #elif defined(__CUDACC__)
 /* ------------------------------------------------------------ CUDA */
 #define RTE_FN __host__ __device__ inline
+#define RTE_HOT_FN __host__ __device__ __forceinline__
 #define RTE_GLOBAL
 #define RTE_CONSTANT
 #define RTE_EXP(x) expf(x)
@@ -50,6 +52,11 @@
 /* ------------------------------------------------------------ C++ (CPU) */
 #include <math.h>
 #define RTE_FN inline
+#if defined(__GNUC__)
+#define RTE_HOT_FN inline __attribute__((always_inline))
+#else
+#define RTE_HOT_FN inline
+#endif
 #define RTE_GLOBAL
 #define RTE_CONSTANT
 #define RTE_EXP(x) expf(x)
@@ -70,7 +77,9 @@
 #define RTE_UNROLL
 #endif
 #endif
-/* RTE_UNROLL before a loop over the 12 directions lets the compiler fold the direction
+/* RTE_HOT_FN marks the per-point functions of the iteration, which must be inlined into the
+ * CPU backend's vectorised loop (a call per point there keeps the loop scalar).
+ * RTE_UNROLL before a loop over the 12 directions lets the compiler fold the direction
  * tables (rteDirectionOffset, rteDotClass) into constants. */
 
 #endif /* RTE_PORTABILITY_H */

@@ -62,83 +62,188 @@ std::size_t RowCount(const RteLattice& lat, int kBegin, int kEnd)
 }
 
 // ---------------------------------------------------------------- the iteration
-// The interior of a row: points whose 12 upstream neighbours are all stored (no bounds checks,
-// no inflow), laid out so that the compiler vectorises across points (SIMD over i; clones for
-// AVX-512, AVX2 and baseline x86-64 chosen at run time). The physics is rteTransportUpdate;
-// only the gathering is specific to this loop. Opacities come from a per-point cache (three
-// exponentials a point per sweep would cost more than their 12 bytes of memory traffic).
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
-__attribute__((target_clones("avx512f", "avx2", "default")))
-#endif
-void SweepInteriorRow(long p0, long p1, long n, const long* upstream, const float* __restrict cur,
-                      float* __restrict next, const float* __restrict source,
-                      const float* __restrict alpha0, const float* __restrict alpha1,
-                      const float* __restrict alpha2, const float* __restrict albedo,
-                      const float* __restrict anisotropy, const float* phaseTable,
-                      int uniformAnisotropy, int isotropic, const float* uniformKappa, int midpoint,
-                      float* change, float* magnitude)
+// A sweep goes row by row (fixed j, k). A row is split into segments of points with the same
+// inflow mask (the directions whose upstream neighbour lies outside the stored lattice: vacuum,
+// I = 0): its two end points and everything between them. Each segment runs through one loop
+// that the compiler vectorises across points (SIMD over i; clones for AVX-512, AVX2 and
+// baseline x86-64 chosen at run time). The physics is rteTransportUpdate; only the gathering is
+// specific to this loop: one stream per direction for the upstream values, the own values, the
+// source and the output, with the upstream stream of an inflow direction reading a row of
+// zeros. Opacities come from a per-point cache (three exponentials a point per sweep would cost
+// more than their 12 bytes of memory traffic).
+//
+// A segment is swept in blocks of a fixed kSweepBlock points, so that each block is whole SIMD
+// vectors with no scalar remainder: the last, partial block is shifted back to end at the
+// segment's end and recomputes a few points (Jacobi: the same inputs give the same values),
+// whose residual is counted once. (A scalar remainder of up to 15 points a row took more time
+// than the vectorised points before it.) `#pragma GCC ivdep` rather than `omp simd`: the
+// streams never overlap the output, and GCC's `omp simd` lowering of the per-point arrays kept
+// the body scalar.
+struct RowStreams
 {
-  // one stream per direction for the upstream values, the own values, the source and the
-  // output, hoisted out of the loop so that the vectoriser sees fixed offsets
-  const float* in[RTE_NUM_DIRS];
-  const float* own[RTE_NUM_DIRS];
-  const float* src[RTE_NUM_DIRS];
-  float* dst[RTE_NUM_DIRS];
+  // all relative to the start of the row: index i
+  const float* in[RTE_NUM_DIRS];  // upstream neighbour, per direction
+  const float* own[RTE_NUM_DIRS]; // the point's own previous value (midpoint quadrature)
+  const float* src[RTE_NUM_DIRS]; // volumetric source
+  float* dst[RTE_NUM_DIRS];       // output
+  const float* alpha[3];
+  const float* albedo;
+  const float* anisotropy; // per point (ScatterVarying only)
+  const float* phaseTable;
+  float kappa[5]; // uniform anisotropy
+  int midpoint;
+  int inflow; // inflow mask of the segment
+};
+
+constexpr long kSweepBlock = 16;
+
+enum ScatteringMode
+{
+  ScatterIsotropic = 0,
+  ScatterUniform = 1,
+  ScatterVarying = 2
+};
+
+// One point: rteTransportUpdate on the gathered values; adds |change| and the sum to ch, mag.
+template <int Mode, bool Inflow, bool Residual>
+__attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, long i, float weight,
+                                                      float& ch, float& mag)
+{
+  float incoming[RTE_NUM_DIRS], previous[RTE_NUM_DIRS], q[RTE_NUM_DIRS], out[RTE_NUM_DIRS];
+  float alpha[3], kappa[5];
+  const int inflow = Inflow ? s.inflow : 0;
+  RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
-    in[d] = cur + d * n - upstream[d];
-    own[d] = cur + d * n;
-    src[d] = source + d * n;
-    dst[d] = next + d * n;
+    incoming[d] = s.in[d][i];
+    previous[d] = s.own[d][i];
+    q[d] = s.src[d][i];
   }
-  float kappaU[5];
-  for (int c = 0; c < 5; ++c)
+  alpha[0] = s.alpha[0][i];
+  alpha[1] = s.alpha[1][i];
+  alpha[2] = s.alpha[2][i];
+  if (Mode == ScatterIsotropic)
   {
-    kappaU[c] = uniformKappa[c];
+    rteTransportUpdateIsotropic(incoming, previous, s.midpoint, q, alpha, s.albedo[i], inflow,
+                                out);
   }
-  float ch = 0.0f, mag = 0.0f;
-#pragma omp simd reduction(+ : ch, mag)
-  for (long p = p0; p < p1; ++p)
+  else
   {
-    float incoming[RTE_NUM_DIRS], previous[RTE_NUM_DIRS], q[RTE_NUM_DIRS], out[RTE_NUM_DIRS];
-    float alpha[3], kappa[5];
-    RTE_UNROLL
-    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    if (Mode == ScatterUniform)
     {
-      incoming[d] = in[d][p];
-      previous[d] = own[d][p];
-      q[d] = src[d][p];
-    }
-    alpha[0] = alpha0[p];
-    alpha[1] = alpha1[p];
-    alpha[2] = alpha2[p];
-    if (isotropic)
-    {
-      rteTransportUpdateIsotropic(incoming, previous, midpoint, q, alpha, albedo[p], 0, out);
+      for (int c = 0; c < 5; ++c)
+        kappa[c] = s.kappa[c];
     }
     else
     {
-      if (uniformAnisotropy)
-      {
-        for (int c = 0; c < 5; ++c)
-          kappa[c] = kappaU[c];
-      }
-      else
-      {
-        rtePhaseKernel(phaseTable, anisotropy[p], kappa);
-      }
-      rteTransportUpdate(incoming, previous, midpoint, q, alpha, albedo[p], kappa, 0, out);
+      rtePhaseKernel(s.phaseTable, s.anisotropy[i], kappa);
     }
-    RTE_UNROLL
-    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    rteTransportUpdate(incoming, previous, s.midpoint, q, alpha, s.albedo[i], kappa, inflow, out);
+  }
+  float c = 0.0f, m = 0.0f;
+  RTE_UNROLL
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
+  {
+    s.dst[d][i] = out[d];
+    if (Residual)
     {
-      dst[d][p] = out[d];
-      ch += fabsf(out[d] - previous[d]);
-      mag += out[d];
+      c += fabsf(out[d] - previous[d]);
+      m += out[d];
     }
   }
-  *change = ch;
-  *magnitude = mag;
+  if (Residual)
+  {
+    ch += weight * c;
+    mag += weight * m;
+  }
+}
+
+template <int Mode, bool Inflow, bool Residual>
+__attribute__((always_inline)) inline void SweepSegment(const RowStreams& s, long i0, long i1,
+                                                        float& change, float& magnitude)
+{
+  float ch = 0.0f, mag = 0.0f;
+  if (i1 - i0 < kSweepBlock)
+  {
+#pragma GCC ivdep
+    for (long i = i0; i < i1; ++i)
+    {
+      SweepPoint<Mode, Inflow, Residual>(s, i, 1.0f, ch, mag);
+    }
+  }
+  else
+  {
+    long ib = i0;
+    for (; ib + kSweepBlock <= i1; ib += kSweepBlock)
+    {
+      float c = 0.0f, m = 0.0f;
+#pragma GCC ivdep
+      for (long q = 0; q < kSweepBlock; ++q)
+      {
+        SweepPoint<Mode, Inflow, Residual>(s, ib + q, 1.0f, c, m);
+      }
+      ch += c;
+      mag += m;
+    }
+    if (ib < i1)
+    {
+      // the last block, shifted back: points before ib were done (and counted) already
+      const long first = i1 - kSweepBlock;
+      float c = 0.0f, m = 0.0f;
+#pragma GCC ivdep
+      for (long q = 0; q < kSweepBlock; ++q)
+      {
+        SweepPoint<Mode, Inflow, Residual>(s, first + q, first + q >= ib ? 1.0f : 0.0f, c, m);
+      }
+      ch += c;
+      mag += m;
+    }
+  }
+  change = ch;
+  magnitude = mag;
+}
+
+template <bool Inflow, bool Residual>
+__attribute__((always_inline)) inline void SweepSegmentMode(const RowStreams& s, int mode,
+                                                            long i0, long i1, float& change,
+                                                            float& magnitude)
+{
+  switch (mode)
+  {
+    case ScatterIsotropic:
+      SweepSegment<ScatterIsotropic, Inflow, Residual>(s, i0, i1, change, magnitude);
+      break;
+    case ScatterUniform:
+      SweepSegment<ScatterUniform, Inflow, Residual>(s, i0, i1, change, magnitude);
+      break;
+    default:
+      SweepSegment<ScatterVarying, Inflow, Residual>(s, i0, i1, change, magnitude);
+      break;
+  }
+}
+
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+void SweepRowSegment(const RowStreams& s, int mode, bool residual, long i0, long i1,
+                     float* change, float* magnitude)
+{
+  *change = 0.0f;
+  *magnitude = 0.0f;
+  if (s.inflow)
+  {
+    if (residual)
+      SweepSegmentMode<true, true>(s, mode, i0, i1, *change, *magnitude);
+    else
+      SweepSegmentMode<true, false>(s, mode, i0, i1, *change, *magnitude);
+  }
+  else
+  {
+    if (residual)
+      SweepSegmentMode<false, true>(s, mode, i0, i1, *change, *magnitude);
+    else
+      SweepSegmentMode<false, false>(s, mode, i0, i1, *change, *magnitude);
+  }
 }
 
 class CpuIteration : public IterationSession
@@ -179,8 +284,14 @@ public:
       int ox, oy, oz;
       rteDirectionOffset(d, &ox, &oy, &oz);
       this->Upstream[d] = ox + static_cast<long>(oy) * lat.nx + static_cast<long>(oz) * lat.nx * lat.ny;
+      this->Offset[d][0] = ox;
+      this->Offset[d][1] = oy;
+      this->Offset[d][2] = oz;
     }
     rtePhaseKernel(this->PhaseTable.data(), this->Anisotropy[0], this->UniformKappa);
+    this->Zeros.assign(static_cast<std::size_t>(lat.nx), 0.0f);
+    this->Mode = this->Params.isotropic ? ScatterIsotropic
+                                        : (this->Params.uniformAnisotropy ? ScatterUniform : ScatterVarying);
   }
 
   Status Iterate(int count, ResidualNorms* residual) override
@@ -236,39 +347,71 @@ private:
     std::vector<double> change(workers, 0.0), magnitude(workers, 0.0);
     const float* cur = this->Current.data();
     float* next = this->Next.data();
+    const bool wantResidual = residual != nullptr;
     this->Pool.ParallelFor(RowCount(lat, lat.kBegin, lat.kEnd), 4,
       [&](std::size_t begin, std::size_t end, int worker) {
         double ch = 0.0, mag = 0.0;
         const long n = static_cast<long>(this->Points);
+        RowStreams st;
+        st.phaseTable = this->PhaseTable.data();
+        for (int c = 0; c < 5; ++c)
+        {
+          st.kappa[c] = this->UniformKappa[c];
+        }
+        st.midpoint = this->Params.midpoint;
         for (std::size_t row = begin; row < end; ++row)
         {
           const long r = static_cast<long>(row);
           const int k = lat.kBegin + static_cast<int>(r / lat.ny);
           const int j = static_cast<int>(r % lat.ny);
           const long base = (static_cast<long>(k) * lat.ny + j) * lat.nx;
-          // the interior of the row: every upstream neighbour stored
-          const bool interiorRow = j > 0 && j < lat.ny - 1 && k > 0 && k < lat.nz - 1 && lat.nx > 2;
-          const int iBegin = interiorRow ? 1 : lat.nx;
-          const int iEnd = interiorRow ? lat.nx - 1 : lat.nx;
-          for (int i = 0; i < lat.nx; ++i)
+          for (int d = 0; d < RTE_NUM_DIRS; ++d)
           {
-            if (i == iBegin)
+            st.own[d] = cur + d * n + base;
+            st.src[d] = this->Source.data() + d * n + base;
+            st.dst[d] = next + d * n + base;
+          }
+          for (int c = 0; c < 3; ++c)
+          {
+            st.alpha[c] = this->Alpha[c].data() + base;
+          }
+          st.albedo = this->Albedo.data() + base;
+          st.anisotropy = this->Mode == ScatterVarying ? this->Anisotropy.data() + base : nullptr;
+          // segments of one inflow mask: the end points and the points between them
+          int bounds[4] = { 0, 1, lat.nx - 1, lat.nx };
+          int segments = 3;
+          if (lat.nx < 3)
+          {
+            bounds[1] = 1;
+            bounds[2] = lat.nx;
+            segments = lat.nx;
+          }
+          for (int sgm = 0; sgm < segments; ++sgm)
+          {
+            const int i0 = bounds[sgm], i1 = bounds[sgm + 1];
+            if (i1 <= i0)
             {
-              float c, m;
-              SweepInteriorRow(base + iBegin, base + iEnd, n, this->Upstream, cur, next,
-                this->Source.data(), this->Alpha[0].data(), this->Alpha[1].data(),
-                this->Alpha[2].data(), this->Albedo.data(), this->Anisotropy.data(),
-                this->PhaseTable.data(), this->Params.uniformAnisotropy, this->Params.isotropic,
-                this->UniformKappa, this->Params.midpoint, &c, &m);
-              ch += c;
-              mag += m;
-              i = iEnd - 1;
               continue;
             }
+            st.inflow = 0;
+            for (int d = 0; d < RTE_NUM_DIRS; ++d)
+            {
+              const int qi = i0 - this->Offset[d][0], qj = j - this->Offset[d][1],
+                        qk = k - this->Offset[d][2];
+              // i - ox is inside for every point of a segment or for none
+              if (qi < 0 || qi >= lat.nx || (i1 - 1 - this->Offset[d][0]) >= lat.nx || qj < 0 ||
+                qj >= lat.ny || qk < 0 || qk >= lat.nz)
+              {
+                st.inflow |= 1 << d;
+                st.in[d] = this->Zeros.data();
+              }
+              else
+              {
+                st.in[d] = cur + d * n + base - this->Upstream[d];
+              }
+            }
             float c, m;
-            rteIteratePointAt(i, j, k, this->Params, cur, next, this->Source.data(),
-              this->Extinction.data(), this->Albedo.data(), this->Anisotropy.data(),
-              this->PhaseTable.data(), &c, &m);
+            SweepRowSegment(st, this->Mode, wantResidual, i0, i1, &c, &m);
             ch += c;
             mag += m;
           }
@@ -298,6 +441,9 @@ private:
   std::vector<float> Alpha[3];
   long Upstream[RTE_NUM_DIRS];
   float UniformKappa[5];
+  int Mode;
+  int Offset[RTE_NUM_DIRS][3];
+  std::vector<float> Zeros; // the upstream row of an inflow direction
 };
 
 // ---------------------------------------------------------------- the backend
