@@ -35,8 +35,11 @@ set_target_properties(rteKernels PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_features(rteKernels PUBLIC cxx_std_17)
 if (CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(rteKernels PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wno-unused-parameter>)
-  # SIMD loops of the CPU backend (#pragma omp simd; no OpenMP runtime)
-  set_source_files_properties(src/cpu/CpuBackend.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
+  # SIMD loops of the CPU backend: sqrtf without errno and if-conversion of floating-point
+  # selects, so that the per-point update (with its inflow terms) is one straight-line body
+  # the compiler vectorises across points. Neither flag changes a result: the code never reads
+  # errno or floating-point exception flags.
+  set_source_files_properties(src/cpu/CpuBackend.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 endif ()
 
 # ---------------------------------------------------------------- OpenCL backend

@@ -328,7 +328,8 @@ MemoryEstimate EstimateMemory(std::size_t storedPoints, std::size_t globalPoints
   e.initialApproximation = storedPoints * (medium + f /*direct*/ + numLights * f /*tau*/ +
                                             2 * RTE_NUM_DIRS * f /*Q, guess*/) +
     globalPoints * 2 * f /*march field*/;
-  e.iteration = storedPoints * (medium + 3 * RTE_NUM_DIRS * f /*two buffers and Q*/);
+  e.iteration = storedPoints * (medium + 3 * f /*opacities (CPU cache)*/ +
+                                3 * RTE_NUM_DIRS * f /*two buffers and Q*/);
   e.render = storedPoints * (medium + numLights * f + f /*media towards eye*/);
   return e;
 }

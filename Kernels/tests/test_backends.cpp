@@ -137,8 +137,7 @@ int main(int argc, char** argv)
   std::unique_ptr<rte::Backend> other = rte::CreateBackend(kind, &note);
   if (!other || other->Kind() != kind)
   {
-    std::printf("%s backend not available: skipped (%s)\n", rte::BackendKindName(kind), note.c_str());
-    return 77;
+    return rtetest::BackendUnavailable(rte::BackendKindName(kind), note);
   }
   std::unique_ptr<rte::Backend> cpu = rte::CreateCpuBackend(0);
   RTE_REPORT("comparing %s with %s", other->Description().c_str(), cpu->Description().c_str());

@@ -135,8 +135,7 @@ int main(int argc, char** argv)
   g_backend = rte::CreateBackend(kind, &note);
   if (!g_backend || g_backend->Kind() != kind)
   {
-    std::printf("%s backend not available: skipped\n", rte::BackendKindName(kind));
-    return 77;
+    return rtetest::BackendUnavailable(rte::BackendKindName(kind), note);
   }
   RTE_REPORT("backend: %s", g_backend->Description().c_str());
 

@@ -186,8 +186,7 @@ int main(int argc, char** argv)
   g_backend = rte::CreateBackend(g_kind, &note);
   if (!g_backend || g_backend->Kind() != g_kind)
   {
-    std::printf("%s backend not available: skipped\n", rte::BackendKindName(g_kind));
-    return 77;
+    return rtetest::BackendUnavailable(rte::BackendKindName(g_kind), note);
   }
   g_cpu = rte::CreateCpuBackend(0);
   RTE_REPORT("backend: %s", g_backend->Description().c_str());

@@ -366,11 +366,11 @@ int main(int argc, char** argv)
     else if (!std::strcmp(argv[1], "CUDA"))
       g_kind = rte::BackendKind::CUDA;
   }
-  auto probe = MakeBackend();
+  std::string probeNote;
+  auto probe = rte::CreateBackend(g_kind, &probeNote);
   if (!probe || probe->Kind() != g_kind)
   {
-    std::printf("backend %s not available: skipped\n", rte::BackendKindName(g_kind));
-    return 77; // ctest SKIP_RETURN_CODE
+    return rtetest::BackendUnavailable(rte::BackendKindName(g_kind), probeNote);
   }
   RTE_REPORT("backend: %s", probe->Description().c_str());
   TestValidationRanges();

@@ -123,8 +123,7 @@ int main(int argc, char** argv)
   std::unique_ptr<rte::Backend> backend = rte::CreateBackend(kind, &note);
   if (!backend || backend->Kind() != kind)
   {
-    std::printf("%s backend not available: skipped\n", rte::BackendKindName(kind));
-    return 77;
+    return rtetest::BackendUnavailable(rte::BackendKindName(kind), note);
   }
   std::unique_ptr<rte::Backend> cpu = rte::CreateCpuBackend(0);
   RTE_REPORT("backend: %s, %d scenes, seed %llu", backend->Description().c_str(), scenes, seed);

@@ -292,6 +292,23 @@ RTE_HOT_FN void rteInScatter(const float* kappa, const float* incoming, float* i
  * half a step of medium before reaching them: 1 - e^(-tau/2) = 1 - sqrt(1 - alpha). */
 RTE_HOT_FN float rteHalfStepOpacity(float alpha) { return 1.0f - RTE_SQRT(1.0f - alpha); }
 
+/* The half step's opacity and the factor on the source gathered along it (h / alpha; 0 where
+ * alpha = 0, where there is no source either), per plane of directions. Written without
+ * branches: a point's inflow directions then only select among these values, which keeps the
+ * update one straight-line body for SIMD across points (CPU backend). */
+RTE_HOT_FN void rteHalfStepTerms(const float* alpha, float* halfAlpha, float* halfScale)
+{
+  RTE_UNROLL
+  for (int c = 0; c < 3; ++c)
+  {
+    float h = rteHalfStepOpacity(alpha[c]);
+    float positive = alpha[c] > 0.0f ? 1.0f : 0.0f;
+    float safe = alpha[c] > 0.0f ? alpha[c] : 1.0f;
+    halfAlpha[c] = h;
+    halfScale[c] = positive * (h / safe);
+  }
+}
+
 /* One Jacobi update of the media radiance at a point, the paper's eq. 10:
  *   L_e = (1 - alpha_e) I_e + alpha_e a S_e + Q_e,
  * with alpha_e the opacity over the step of direction e, a the albedo, S_e the in-scattered
@@ -314,17 +331,15 @@ RTE_HOT_FN void rteTransportUpdate(const float* incoming, const float* previous,
     mid[d] = midpoint ? 0.5f * (incoming[d] + previous[d]) : incoming[d];
   }
   rteInScatter(kappa, mid, inScattered);
+  float halfAlpha[3], halfScale[3];
+  rteHalfStepTerms(alpha, halfAlpha, halfScale);
   RTE_UNROLL
   for (int e = 0; e < RTE_NUM_DIRS; ++e)
   {
-    float a = alpha[rteDirectionPlane(e)];
-    float q = source[e];
-    if (inflowMask & (1 << e))
-    {
-      float h = rteHalfStepOpacity(a);
-      q = a > 0.0f ? q * (h / a) : 0.0f;
-      a = h;
-    }
+    int plane = rteDirectionPlane(e);
+    int halfStep = (inflowMask >> e) & 1;
+    float a = halfStep ? halfAlpha[plane] : alpha[plane];
+    float q = halfStep ? source[e] * halfScale[plane] : source[e];
     outgoing[e] = (1.0f - a) * incoming[e] + a * albedo * inScattered[e] + q;
   }
 }
@@ -341,17 +356,15 @@ RTE_HOT_FN void rteTransportUpdateIsotropic(const float* incoming, const float* 
     total += midpoint ? 0.5f * (incoming[d] + previous[d]) : incoming[d];
   }
   float mean = total * (1.0f / 12.0f);
+  float halfAlpha[3], halfScale[3];
+  rteHalfStepTerms(alpha, halfAlpha, halfScale);
   RTE_UNROLL
   for (int e = 0; e < RTE_NUM_DIRS; ++e)
   {
-    float a = alpha[rteDirectionPlane(e)];
-    float q = source[e];
-    if (inflowMask & (1 << e))
-    {
-      float h = rteHalfStepOpacity(a);
-      q = a > 0.0f ? q * (h / a) : 0.0f;
-      a = h;
-    }
+    int plane = rteDirectionPlane(e);
+    int halfStep = (inflowMask >> e) & 1;
+    float a = halfStep ? halfAlpha[plane] : alpha[plane];
+    float q = halfStep ? source[e] * halfScale[plane] : source[e];
     outgoing[e] = (1.0f - a) * incoming[e] + a * albedo * mean + q;
   }
 }

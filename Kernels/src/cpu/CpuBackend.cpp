@@ -92,10 +92,19 @@ struct RowStreams
   const float* phaseTable;
   float kappa[5]; // uniform anisotropy
   int midpoint;
-  int inflow; // inflow mask of the segment
+  int rowInflow;         // inflow mask of the row (upstream row outside the lattice)
+  const int* endInflow;  // per i: inflow mask from the x ends (i - ox outside the row)
 };
 
 constexpr long kSweepBlock = 16;
+// The sweep's tiles (the unit of work of a thread): up to kTilePoints points of a layer (whole
+// rows) by up to kTileLayers layers, fewer where the threads would otherwise lack tiles.
+// Measured on the 2-core VM (BENCHMARKS.md): long runs of consecutive rows a thread are worth
+// more than a small cache footprint; 4-row chunks dealt out to the threads in turn ran at 2/3
+// of the speed.
+constexpr int kTilePoints = 16384;
+constexpr int kTileLayers = 16;
+constexpr int kTilesPerThread = 4;
 
 enum ScatteringMode
 {
@@ -111,11 +120,14 @@ __attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, long 
 {
   float incoming[RTE_NUM_DIRS], previous[RTE_NUM_DIRS], q[RTE_NUM_DIRS], out[RTE_NUM_DIRS];
   float alpha[3], kappa[5];
-  const int inflow = Inflow ? s.inflow : 0;
+  const int inflow = Inflow ? (s.rowInflow | s.endInflow[i]) : 0;
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
-    incoming[d] = s.in[d][i];
+    // an end point's upstream value in x is read (from the neighbouring row or the storage's
+    // guard) and replaced by the vacuum's 0, so that the load does not depend on the lane
+    const float v = s.in[d][i];
+    incoming[d] = (Inflow && ((inflow >> d) & 1)) ? 0.0f : v;
     previous[d] = s.own[d][i];
     q[d] = s.src[d][i];
   }
@@ -158,91 +170,85 @@ __attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, long 
   }
 }
 
+// kSweepBlock points from `first`; points before countFrom were counted already.
 template <int Mode, bool Inflow, bool Residual>
-__attribute__((always_inline)) inline void SweepSegment(const RowStreams& s, long i0, long i1,
-                                                        float& change, float& magnitude)
+__attribute__((always_inline)) inline void SweepBlock(const RowStreams& s, long first,
+                                                      long countFrom, float& ch, float& mag)
+{
+  float c = 0.0f, m = 0.0f;
+#pragma GCC ivdep
+  for (long q = 0; q < kSweepBlock; ++q)
+  {
+    SweepPoint<Mode, Inflow, Residual>(s, first + q, first + q >= countFrom ? 1.0f : 0.0f, c, m);
+  }
+  ch += c;
+  mag += m;
+}
+
+// A whole row of nx points: the blocks that hold an end point (or every block of a row on the
+// lattice's boundary) take the inflow masks into account, the others do not need to.
+template <int Mode, bool Residual>
+__attribute__((always_inline)) inline void SweepRowPoints(const RowStreams& s, long nx,
+                                                          float& change, float& magnitude)
 {
   float ch = 0.0f, mag = 0.0f;
-  if (i1 - i0 < kSweepBlock)
+  if (nx < kSweepBlock)
   {
 #pragma GCC ivdep
-    for (long i = i0; i < i1; ++i)
+    for (long i = 0; i < nx; ++i)
     {
-      SweepPoint<Mode, Inflow, Residual>(s, i, 1.0f, ch, mag);
+      SweepPoint<Mode, true, Residual>(s, i, 1.0f, ch, mag);
     }
   }
   else
   {
-    long ib = i0;
-    for (; ib + kSweepBlock <= i1; ib += kSweepBlock)
+    const bool boundaryRow = s.rowInflow != 0;
+    long ib = 0;
+    for (; ib + kSweepBlock <= nx; ib += kSweepBlock)
     {
-      float c = 0.0f, m = 0.0f;
-#pragma GCC ivdep
-      for (long q = 0; q < kSweepBlock; ++q)
-      {
-        SweepPoint<Mode, Inflow, Residual>(s, ib + q, 1.0f, c, m);
-      }
-      ch += c;
-      mag += m;
+      if (boundaryRow || ib == 0 || ib + kSweepBlock == nx)
+        SweepBlock<Mode, true, Residual>(s, ib, ib, ch, mag);
+      else
+        SweepBlock<Mode, false, Residual>(s, ib, ib, ch, mag);
     }
-    if (ib < i1)
+    if (ib < nx)
     {
-      // the last block, shifted back: points before ib were done (and counted) already
-      const long first = i1 - kSweepBlock;
-      float c = 0.0f, m = 0.0f;
-#pragma GCC ivdep
-      for (long q = 0; q < kSweepBlock; ++q)
-      {
-        SweepPoint<Mode, Inflow, Residual>(s, first + q, first + q >= ib ? 1.0f : 0.0f, c, m);
-      }
-      ch += c;
-      mag += m;
+      // the last block, shifted back to end at the row's end
+      SweepBlock<Mode, true, Residual>(s, nx - kSweepBlock, ib, ch, mag);
     }
   }
   change = ch;
   magnitude = mag;
 }
 
-template <bool Inflow, bool Residual>
-__attribute__((always_inline)) inline void SweepSegmentMode(const RowStreams& s, int mode,
-                                                            long i0, long i1, float& change,
-                                                            float& magnitude)
-{
-  switch (mode)
-  {
-    case ScatterIsotropic:
-      SweepSegment<ScatterIsotropic, Inflow, Residual>(s, i0, i1, change, magnitude);
-      break;
-    case ScatterUniform:
-      SweepSegment<ScatterUniform, Inflow, Residual>(s, i0, i1, change, magnitude);
-      break;
-    default:
-      SweepSegment<ScatterVarying, Inflow, Residual>(s, i0, i1, change, magnitude);
-      break;
-  }
-}
-
 #if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
 __attribute__((target_clones("avx512f", "avx2", "default")))
 #endif
-void SweepRowSegment(const RowStreams& s, int mode, bool residual, long i0, long i1,
-                     float* change, float* magnitude)
+void SweepRow(const RowStreams& s, int mode, bool residual, long nx, float* change,
+              float* magnitude)
 {
   *change = 0.0f;
   *magnitude = 0.0f;
-  if (s.inflow)
+  switch (mode * 2 + (residual ? 1 : 0))
   {
-    if (residual)
-      SweepSegmentMode<true, true>(s, mode, i0, i1, *change, *magnitude);
-    else
-      SweepSegmentMode<true, false>(s, mode, i0, i1, *change, *magnitude);
-  }
-  else
-  {
-    if (residual)
-      SweepSegmentMode<false, true>(s, mode, i0, i1, *change, *magnitude);
-    else
-      SweepSegmentMode<false, false>(s, mode, i0, i1, *change, *magnitude);
+    case ScatterIsotropic * 2:
+      SweepRowPoints<ScatterIsotropic, false>(s, nx, *change, *magnitude);
+      break;
+    case ScatterIsotropic * 2 + 1:
+      SweepRowPoints<ScatterIsotropic, true>(s, nx, *change, *magnitude);
+      break;
+    case ScatterUniform * 2:
+      SweepRowPoints<ScatterUniform, false>(s, nx, *change, *magnitude);
+      break;
+    case ScatterUniform * 2 + 1:
+      SweepRowPoints<ScatterUniform, true>(s, nx, *change, *magnitude);
+      break;
+    case ScatterVarying * 2:
+      SweepRowPoints<ScatterVarying, false>(s, nx, *change, *magnitude);
+      break;
+    default:
+      SweepRowPoints<ScatterVarying, true>(s, nx, *change, *magnitude);
+      break;
   }
 }
 
@@ -255,15 +261,23 @@ public:
     , Params(MakeParams(problem, quadrature == InScatterQuadrature::Midpoint, true, 0.0f))
     , Points(problem.StoredPoints())
     , Layer(problem.LayerPoints())
-    , Current(initial.data)
-    , Next(initial.data)
-    , Source(source.data)
+    , Stride(DirectionStride(problem.StoredPoints()))
     , Extinction(problem.extinction)
     , Albedo(problem.albedo)
     , Anisotropy(problem.anisotropy)
     , PhaseTable(problem.phaseTable)
   {
     const RteLattice& lat = this->Params.lat;
+    // buffer B starts kGap floats further along the cache sets than buffer A, the source
+    // kSourcePad floats: the three streams of one direction do not share sets either
+    this->Radiance.assign(2 * kGuard + 2 * RTE_NUM_DIRS * this->Stride + kGap, 0.0f);
+    this->Cur = this->Radiance.data() + kGuard;
+    this->Nxt = this->Cur + RTE_NUM_DIRS * this->Stride + kGap;
+    this->Pack(initial.data, this->Cur);
+    this->Pack(initial.data, this->Nxt);
+    this->SourceStore.assign(kSourcePad + RTE_NUM_DIRS * this->Stride, 0.0f);
+    this->Src = this->SourceStore.data() + kSourcePad;
+    this->Pack(source.data, this->SourceStore.data() + kSourcePad);
     float stepLength[3];
     rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
     for (int c = 0; c < 3; ++c)
@@ -290,6 +304,18 @@ public:
     }
     rtePhaseKernel(this->PhaseTable.data(), this->Anisotropy[0], this->UniformKappa);
     this->Zeros.assign(static_cast<std::size_t>(lat.nx), 0.0f);
+    this->EndInflow.assign(static_cast<std::size_t>(lat.nx), 0);
+    for (int i = 0; i < lat.nx; ++i)
+    {
+      for (int d = 0; d < RTE_NUM_DIRS; ++d)
+      {
+        const int qi = i - this->Offset[d][0];
+        if (qi < 0 || qi >= lat.nx)
+        {
+          this->EndInflow[i] |= 1 << d;
+        }
+      }
+    }
     this->Mode = this->Params.isotropic ? ScatterIsotropic
                                         : (this->Params.uniformAnisotropy ? ScatterUniform : ScatterVarying);
   }
@@ -299,7 +325,7 @@ public:
     for (int c = 0; c < count; ++c)
     {
       this->Sweep(c == count - 1 ? residual : nullptr);
-      std::swap(this->Current, this->Next);
+      std::swap(this->Cur, this->Nxt);
     }
     return Status::Success();
   }
@@ -307,7 +333,12 @@ public:
   Status Download(RadianceField& radiance) override
   {
     radiance.points = this->Points;
-    radiance.data = this->Current;
+    radiance.data.resize(RTE_NUM_DIRS * this->Points);
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    {
+      const float* from = this->Cur + d * this->Stride;
+      std::copy(from, from + this->Points, radiance.data.data() + d * this->Points);
+    }
     return Status::Success();
   }
 
@@ -316,7 +347,7 @@ public:
     values.resize(RTE_NUM_DIRS * this->Layer);
     for (int d = 0; d < RTE_NUM_DIRS; ++d)
     {
-      const float* src = this->Current.data() + d * this->Points + storageLayer * this->Layer;
+      const float* src = this->Cur + d * this->Stride + storageLayer * this->Layer;
       std::copy(src, src + this->Layer, values.data() + d * this->Layer);
     }
     return Status::Success();
@@ -332,9 +363,9 @@ public:
     for (int d = 0; d < RTE_NUM_DIRS; ++d)
     {
       const float* src = values.data() + d * this->Layer;
-      const std::size_t at = d * this->Points + storageLayer * this->Layer;
-      std::copy(src, src + this->Layer, this->Current.data() + at);
-      std::copy(src, src + this->Layer, this->Next.data() + at);
+      const std::size_t at = d * this->Stride + storageLayer * this->Layer;
+      std::copy(src, src + this->Layer, this->Cur + at);
+      std::copy(src, src + this->Layer, this->Nxt + at);
     }
     return Status::Success();
   }
@@ -345,13 +376,30 @@ private:
     const RteLattice& lat = this->Params.lat;
     const int workers = this->Pool.Size();
     std::vector<double> change(workers, 0.0), magnitude(workers, 0.0);
-    const float* cur = this->Current.data();
-    float* next = this->Next.data();
+    const float* cur = this->Cur;
+    float* next = this->Nxt;
     const bool wantResidual = residual != nullptr;
-    this->Pool.ParallelFor(RowCount(lat, lat.kBegin, lat.kEnd), 4,
-      [&](std::size_t begin, std::size_t end, int worker) {
+    // Tiles of bandRows rows (j) by chunkLayers layers (k), each swept layer by layer.
+    const int layers = lat.kEnd - lat.kBegin;
+    int bandRows = std::max(1, std::min(lat.ny, kTilePoints / std::max(1, lat.nx)));
+    int chunkLayers = kTileLayers;
+    auto tiles = [&]() {
+      return static_cast<long>((lat.ny + bandRows - 1) / bandRows) *
+        ((layers + chunkLayers - 1) / chunkLayers);
+    };
+    while (tiles() < static_cast<long>(kTilesPerThread) * workers && (chunkLayers > 1 || bandRows > 1))
+    {
+      if (chunkLayers > 1)
+        chunkLayers = (chunkLayers + 1) / 2;
+      else
+        bandRows = (bandRows + 1) / 2;
+    }
+    const int bands = (lat.ny + bandRows - 1) / bandRows;
+    const int chunks = (layers + chunkLayers - 1) / chunkLayers;
+    this->Pool.ParallelFor(static_cast<std::size_t>(bands) * static_cast<std::size_t>(chunks), 1,
+      [&](std::size_t tBegin, std::size_t tEnd, int worker) {
         double ch = 0.0, mag = 0.0;
-        const long n = static_cast<long>(this->Points);
+        const long n = static_cast<long>(this->Stride);
         RowStreams st;
         st.phaseTable = this->PhaseTable.data();
         for (int c = 0; c < 5; ++c)
@@ -359,16 +407,22 @@ private:
           st.kappa[c] = this->UniformKappa[c];
         }
         st.midpoint = this->Params.midpoint;
-        for (std::size_t row = begin; row < end; ++row)
+        st.endInflow = this->EndInflow.data();
+        for (std::size_t t = tBegin; t < tEnd; ++t)
         {
-          const long r = static_cast<long>(row);
-          const int k = lat.kBegin + static_cast<int>(r / lat.ny);
-          const int j = static_cast<int>(r % lat.ny);
+        const int band = static_cast<int>(t % static_cast<std::size_t>(bands));
+        const int chunk = static_cast<int>(t / static_cast<std::size_t>(bands));
+        const int jBegin = band * bandRows, jEnd = std::min(lat.ny, jBegin + bandRows);
+        const int kFirst = lat.kBegin + chunk * chunkLayers;
+        const int kLast = std::min(lat.kEnd, kFirst + chunkLayers);
+        for (int k = kFirst; k < kLast; ++k)
+        for (int j = jBegin; j < jEnd; ++j)
+        {
           const long base = (static_cast<long>(k) * lat.ny + j) * lat.nx;
           for (int d = 0; d < RTE_NUM_DIRS; ++d)
           {
             st.own[d] = cur + d * n + base;
-            st.src[d] = this->Source.data() + d * n + base;
+            st.src[d] = this->Src + d * n + base;
             st.dst[d] = next + d * n + base;
           }
           for (int c = 0; c < 3; ++c)
@@ -377,44 +431,25 @@ private:
           }
           st.albedo = this->Albedo.data() + base;
           st.anisotropy = this->Mode == ScatterVarying ? this->Anisotropy.data() + base : nullptr;
-          // segments of one inflow mask: the end points and the points between them
-          int bounds[4] = { 0, 1, lat.nx - 1, lat.nx };
-          int segments = 3;
-          if (lat.nx < 3)
+          st.rowInflow = 0;
+          for (int d = 0; d < RTE_NUM_DIRS; ++d)
           {
-            bounds[1] = 1;
-            bounds[2] = lat.nx;
-            segments = lat.nx;
-          }
-          for (int sgm = 0; sgm < segments; ++sgm)
-          {
-            const int i0 = bounds[sgm], i1 = bounds[sgm + 1];
-            if (i1 <= i0)
+            const int qj = j - this->Offset[d][1], qk = k - this->Offset[d][2];
+            if (qj < 0 || qj >= lat.ny || qk < 0 || qk >= lat.nz)
             {
-              continue;
+              st.rowInflow |= 1 << d;
+              st.in[d] = this->Zeros.data();
             }
-            st.inflow = 0;
-            for (int d = 0; d < RTE_NUM_DIRS; ++d)
+            else
             {
-              const int qi = i0 - this->Offset[d][0], qj = j - this->Offset[d][1],
-                        qk = k - this->Offset[d][2];
-              // i - ox is inside for every point of a segment or for none
-              if (qi < 0 || qi >= lat.nx || (i1 - 1 - this->Offset[d][0]) >= lat.nx || qj < 0 ||
-                qj >= lat.ny || qk < 0 || qk >= lat.nz)
-              {
-                st.inflow |= 1 << d;
-                st.in[d] = this->Zeros.data();
-              }
-              else
-              {
-                st.in[d] = cur + d * n + base - this->Upstream[d];
-              }
+              st.in[d] = cur + d * n + base - this->Upstream[d];
             }
-            float c, m;
-            SweepRowSegment(st, this->Mode, wantResidual, i0, i1, &c, &m);
-            ch += c;
-            mag += m;
           }
+          float c, m;
+          SweepRow(st, this->Mode, wantResidual, lat.nx, &c, &m);
+          ch += c;
+          mag += m;
+        }
         }
         change[worker] += ch;
         magnitude[worker] += mag;
@@ -435,8 +470,42 @@ private:
   RteParams Params;
   std::size_t Points;
   std::size_t Layer;
-  std::vector<float> Current, Next;
-  const std::vector<float> Source, Extinction, Albedo, Anisotropy;
+  // Floats from one direction's block to the next: the points rounded up to whole cache
+  // lines and moved off multiples of the 4 KiB set period, so that the 12 streams of a kind do
+  // not fall on the same cache sets (a 2^20-point grid would put them all on one).
+  static std::size_t DirectionStride(std::size_t points)
+  {
+    std::size_t stride = (points + 15) / 16 * 16;
+    for (;; stride += 16)
+    {
+      bool apart = true;
+      for (std::size_t d = 1; d < RTE_NUM_DIRS && apart; ++d)
+      {
+        const std::size_t r = (d * stride) % 1024;
+        apart = r >= 32 && r <= 1024 - 32;
+      }
+      if (apart)
+        return stride;
+    }
+  }
+  void Pack(const std::vector<float>& field, float* to) const
+  {
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    {
+      std::copy(field.begin() + d * this->Points, field.begin() + (d + 1) * this->Points,
+                to + d * this->Stride);
+    }
+  }
+  // The radiance, two buffers of 12 directions between guards of kGuard floats: the
+  // x-upstream value of a row's end point is loaded (then replaced by 0) from just outside a
+  // direction's block, which for the first and last is outside the buffer.
+  static constexpr std::size_t kGuard = 16, kGap = 80, kSourcePad = 48;
+  std::size_t Stride;
+  std::vector<float> Radiance, SourceStore;
+  float* Cur = nullptr;
+  float* Nxt = nullptr;
+  const float* Src = nullptr;
+  const std::vector<float> Extinction, Albedo, Anisotropy;
   const std::vector<float>& PhaseTable;
   std::vector<float> Alpha[3];
   long Upstream[RTE_NUM_DIRS];
@@ -444,6 +513,7 @@ private:
   int Mode;
   int Offset[RTE_NUM_DIRS][3];
   std::vector<float> Zeros; // the upstream row of an inflow direction
+  std::vector<int> EndInflow;
 };
 
 // ---------------------------------------------------------------- the backend
