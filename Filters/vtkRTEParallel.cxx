@@ -189,7 +189,8 @@ void RequestSlab(vtkInformation* inInfo, const int extent[6], int ranks)
   inInfo->Set(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER(), 0);
   inInfo->Set(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES(), 1);
   inInfo->Set(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_GHOST_LEVELS(), 0);
-  inInfo->Set(vtkExtentTranslator::UPDATE_SPLIT_MODE(), static_cast<int>(vtkExtentTranslator::Z_SLAB_MODE));
+  // (no UPDATE_SPLIT_MODE: with one piece nothing is split, and setting that key made the
+  // executive re-run the upstream filter, InitialApproximation included, on every request)
   inInfo->Set(vtkStreamingDemandDrivenPipeline::UPDATE_EXTENT(), const_cast<int*>(extent), 6);
   if (ranks > 1)
   {

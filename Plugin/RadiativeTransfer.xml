@@ -194,7 +194,7 @@
           <Entry value="2" text="OpenCL" />
           <Entry value="3" text="CUDA" />
         </EnumerationDomain>
-        <Documentation>Where the computation runs. Auto takes CUDA when an NVIDIA GPU is usable, else OpenCL, else the multithreaded CPU; the choice is written to the field data. A backend that is not available falls back with a warning.</Documentation>
+        <Documentation>Where the computation runs. Auto takes CUDA when an NVIDIA GPU is usable, else OpenCL on a GPU or accelerator (not an OpenCL device that is the host CPU, such as PoCL: the CPU backend is faster), else the multithreaded CPU; the choice is written to the field data. A backend that is not available falls back with a warning.</Documentation>
       </IntVectorProperty>
       <PropertyGroup label="Main light" panel_widget="InteractiveHandle">
         <Property function="WorldPosition" name="LightPosition" />

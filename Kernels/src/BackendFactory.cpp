@@ -97,6 +97,13 @@ std::unique_ptr<Backend> CreateBackend(BackendKind requested, std::string* note,
     }
     std::string why;
     std::unique_ptr<Backend> b = TryCreate(kind, &why, cpuThreads);
+    if (b && kind != BackendKind::CPU && b->OnHostCpu())
+    {
+      // OpenCL on the host's CPU (PoCL) runs the iteration at a sixth of the CPU backend's
+      // speed (BENCHMARKS.md): Auto goes on to the CPU backend; asking for OpenCL still works
+      log += b->Description() + " skipped (a CPU device: the CPU backend is faster); ";
+      continue;
+    }
     if (b)
     {
       if (note)

@@ -141,6 +141,23 @@ int main(int argc, char** argv)
   }
   std::unique_ptr<rte::Backend> cpu = rte::CreateCpuBackend(0);
   RTE_REPORT("comparing %s with %s", other->Description().c_str(), cpu->Description().c_str());
+  {
+    // Auto takes a GPU; OpenCL on the host's CPU (PoCL) is passed over for the CPU backend
+    std::string autoNote;
+    std::unique_ptr<rte::Backend> chosen = rte::CreateBackend(rte::BackendKind::Auto, &autoNote);
+    RTE_REPORT("Auto: %s", autoNote.c_str());
+    RTE_CHECK(chosen != nullptr, "Auto gave no backend");
+    if (chosen && other->OnHostCpu() && kind == rte::BackendKind::OpenCL)
+    {
+      RTE_CHECK(chosen->Kind() != rte::BackendKind::OpenCL || !chosen->OnHostCpu(),
+                "Auto took OpenCL on the CPU: %s", autoNote.c_str());
+    }
+    if (chosen && !other->OnHostCpu())
+    {
+      RTE_CHECK(chosen->Kind() != rte::BackendKind::CPU, "Auto took the CPU although %s is there: %s",
+                other->Description().c_str(), autoNote.c_str());
+    }
+  }
 
   rte::SceneOptions o;
   o.dims = { { 24, 24, 24 } };

@@ -35,9 +35,24 @@ init = RTEInitialApproximation(Input=scene, ExtinctionArray=["POINTS", "Extincti
                                UseAlbedoArray=1, AlbedoArray=["POINTS", "Albedo"],
                                UseAnisotropyArray=1, AnisotropyArray=["POINTS", "Anisotropy"],
                                LightPosition=[24.0, -12.0, 16.0], LightPower=50.0)
+# Each stage runs once: updating a downstream filter must not re-run an upstream one that is
+# up to date (an extent request with a new key, UPDATE_SPLIT_MODE, once made the executive re-run
+# InitialApproximation for FCCIteration and FCCIteration for VolumeRender).
+init.UpdatePipeline()
+init_stamp = init.GetClientSideObject().GetOutputDataObject(0).GetMTime()
 fcc = RTEFCCIteration(Input=init, NumberOfIterations=300, Tolerance=1e-5)
+fcc.UpdatePipeline()
+fcc_stamp = fcc.GetClientSideObject().GetOutputDataObject(0).GetMTime()
+rtetest.check(init.GetClientSideObject().GetOutputDataObject(0).GetMTime() == init_stamp,
+              "InitialApproximation not re-run by FCCIteration's update", "output modified" if
+              init.GetClientSideObject().GetOutputDataObject(0).GetMTime() != init_stamp else "same output", "same output")
 render = RTEVolumeRender(Input=fcc, ImageResolution=[160, 120], Exposure=2000.0)
 render.UpdatePipeline()
+rtetest.check(init.GetClientSideObject().GetOutputDataObject(0).GetMTime() == init_stamp and
+              fcc.GetClientSideObject().GetOutputDataObject(0).GetMTime() == fcc_stamp,
+              "neither upstream stage re-run by VolumeRender's update", "stamps %d %d -> %d %d" % (
+                  init_stamp, fcc_stamp, init.GetClientSideObject().GetOutputDataObject(0).GetMTime(),
+                  fcc.GetClientSideObject().GetOutputDataObject(0).GetMTime()), "unchanged")
 img = rtetest.fetch(render)
 w, h, _ = img.GetDimensions()
 rtetest.check((w, h) == (160, 120), "rendered image size", (w, h), (160, 120))

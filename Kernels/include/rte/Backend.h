@@ -95,6 +95,9 @@ public:
   virtual BackendKind Kind() const = 0;
   // Human-readable device description, e.g. "CPU, 2 threads".
   virtual std::string Description() const = 0;
+  // Whether the device is the host's CPU (the CPU backend, or an OpenCL CPU device such as
+  // PoCL's): Auto does not take OpenCL on a CPU, which is slower than the CPU backend.
+  virtual bool OnHostCpu() const { return this->Kind() == BackendKind::CPU; }
   // Bytes the backend can allocate for fields (device memory, or host memory for the CPU).
   virtual std::size_t AvailableMemory() const = 0;
   // The practical peak: bytes read plus bytes written per second by a large copy on the
@@ -118,7 +121,8 @@ public:
 // The backends compiled into this build, in Auto's order of preference.
 std::vector<BackendKind> CompiledBackends();
 
-// Create a backend. Auto takes CUDA when a GPU is usable, else OpenCL, else CPU. A requested
+// Create a backend. Auto takes CUDA when a GPU is usable, else OpenCL on a device that is not
+// the host CPU (PoCL is slower than the CPU backend), else CPU. A requested
 // backend that cannot run falls back the same way; `note` says what was taken and why.
 std::unique_ptr<Backend> CreateBackend(BackendKind requested, std::string* note,
                                        int cpuThreads = 0);

@@ -130,6 +130,9 @@ public:
     char name[256] = { 0 };
     clGetDeviceInfo(chosen, CL_DEVICE_NAME, sizeof(name) - 1, name, nullptr);
     this->Name = name;
+    cl_device_type chosenType = 0;
+    clGetDeviceInfo(chosen, CL_DEVICE_TYPE, sizeof(chosenType), &chosenType, nullptr);
+    this->IsCpu = (chosenType & CL_DEVICE_TYPE_CPU) != 0;
     clGetDeviceInfo(chosen, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof(cl_ulong), &this->GlobalMemory, nullptr);
     clGetDeviceInfo(chosen, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof(cl_ulong), &this->MaxAllocation, nullptr);
     this->Context = clCreateContext(nullptr, 1, &chosen, nullptr, nullptr, &e);
@@ -258,6 +261,7 @@ public:
   cl_program Program = nullptr;
   cl_kernel Initial = nullptr, Iterate = nullptr, MediaView = nullptr, Render = nullptr;
   std::string Name;
+  bool IsCpu = false;
   cl_ulong GlobalMemory = 0, MaxAllocation = 0;
   std::size_t GroupSize = 64;
 };
@@ -405,6 +409,7 @@ public:
 
   BackendKind Kind() const override { return BackendKind::OpenCL; }
   std::string Description() const override { return "OpenCL, " + this->CL->Name; }
+  bool OnHostCpu() const override { return this->CL->IsCpu; }
   std::size_t AvailableMemory() const override { return this->CL->GlobalMemory; }
 
   double MeasureCopyBandwidth() override
