@@ -10,6 +10,7 @@
 //   rte_scene_study --work docs/accuracy/work [--backend CPU|OpenCL|CUDA] [--json out.json]
 //                   [--repeat 3]
 // The times are the best of --repeat runs (the first run on a GPU includes its warm-up).
+#include "BenchCommon.h"
 #include "rte/Backend.h"
 #include "rte/Pipeline.h"
 #include "rte/Stages.h"
@@ -236,16 +237,10 @@ int main(int argc, char** argv)
       return 2;
     }
   }
-  rte::BackendKind kind = backendName == "CUDA" ? rte::BackendKind::CUDA
-    : backendName == "OpenCL"                   ? rte::BackendKind::OpenCL
-                                                : rte::BackendKind::CPU;
-  std::string note;
-  std::unique_ptr<rte::Backend> backend = rte::CreateBackend(kind, &note);
-  if (!backend || backend->Kind() != kind)
-  {
-    std::fprintf(stderr, "backend %s not available: %s\n", backendName.c_str(), note.c_str());
-    return 77;
-  }
+  int exitCode = 0;
+  std::unique_ptr<rte::Backend> backend = rtebench::RequireBackend(backendName, &exitCode);
+  if (!backend)
+    return exitCode;
   struct Case
   {
     std::string name;

@@ -9,6 +9,7 @@
 //                    [--albedo 0.9] [--json out.json]
 //   rte_study_timing --mc ... --slabs 1,2,4 [--periods 1,2,4,8,16] [--slab-size 32]
 //     the halo-exchange period K on S slabs (threads, rte/Slabs.h) against the same reference
+#include "BenchCommon.h"
 #include "rte/Backend.h"
 #include "rte/Pipeline.h"
 #include "rte/Slabs.h"
@@ -155,16 +156,11 @@ int main(int argc, char** argv)
   for (std::size_t p = 0; p < c; ++p)
     mcTotal[p] = mc[p] + mc[2 * c + p];
   const std::vector<double> ref = BlockMean(mcTotal, kCells);
-  rte::BackendKind kind = backendName == "CUDA" ? rte::BackendKind::CUDA
-    : backendName == "OpenCL"                   ? rte::BackendKind::OpenCL
-                                                : rte::BackendKind::CPU;
-  std::string note;
-  std::unique_ptr<rte::Backend> backend = rte::CreateBackend(kind, &note);
-  if (!backend || backend->Kind() != kind)
-  {
-    std::fprintf(stderr, "backend %s not available: %s\n", backendName.c_str(), note.c_str());
-    return 77;
-  }
+  int exitCode = 0;
+  std::unique_ptr<rte::Backend> backend = rtebench::RequireBackend(backendName, &exitCode);
+  if (!backend)
+    return exitCode;
+  const rte::BackendKind kind = backend->Kind();
   if (!slabList.empty())
   {
     // the halo-exchange period against the independent reference: the slab decomposition

@@ -1,0 +1,40 @@
+// Helpers shared by the study harnesses (rte_study_timing, rte_scene_study).
+#pragma once
+
+#include "rte/Backend.h"
+
+#include <cstdio>
+#include <memory>
+#include <string>
+
+namespace rtebench
+{
+// The backend named on the command line (CPU, OpenCL or CUDA), exactly that one: a harness
+// must not time a fallback. Null, with the message printed and *exitCode set (2: not a backend
+// name; 77: not available here), otherwise.
+inline std::unique_ptr<rte::Backend> RequireBackend(const std::string& name, int* exitCode)
+{
+  rte::BackendKind kind;
+  if (name == "CPU")
+    kind = rte::BackendKind::CPU;
+  else if (name == "OpenCL")
+    kind = rte::BackendKind::OpenCL;
+  else if (name == "CUDA")
+    kind = rte::BackendKind::CUDA;
+  else
+  {
+    std::fprintf(stderr, "--backend %s: must be CPU, OpenCL or CUDA\n", name.c_str());
+    *exitCode = 2;
+    return nullptr;
+  }
+  std::string note;
+  std::unique_ptr<rte::Backend> backend = rte::CreateBackend(kind, &note);
+  if (!backend || backend->Kind() != kind)
+  {
+    std::fprintf(stderr, "backend %s not available: %s\n", name.c_str(), note.c_str());
+    *exitCode = 77;
+    return nullptr;
+  }
+  return backend;
+}
+} // namespace rtebench
