@@ -10,7 +10,9 @@
 //
 //   rte_halo_bench [--backend CPU|OpenCL|CUDA] [--sizes 128x128x64,...] [--slabs 1,2,4]
 //                  [--periods 1,2,4,8,16] [--tolerance 1e-5] [--max-iterations 5000]
-//                  [--threads N] [--json out.json]
+//                  [--threads N] [--spread-gpus] [--json out.json]
+// --spread-gpus (CUDA): slab s on GPU s % (number of GPUs), one slab per GPU when there are
+// as many; without it every slab shares RTE_CUDA_DEVICE (default 0).
 //
 // Per run: iterations and wall time to the tolerance, ms per iteration, communication time
 // (the least any slab spent exchanging: the slowest slab hardly waits; the most, waits for
@@ -49,6 +51,7 @@ using rte::RelativeL2;
 
 int main(int argc, char** argv)
 {
+  bool spreadGpus = false;
   std::string backendName = "CPU", sizes = "128x128x64", slabList = "1,2,4",
               periodList = "1,2,4,8,16", json = "halo_bench.json";
   double tolerance = 1e-5;
@@ -64,7 +67,9 @@ int main(int argc, char** argv)
       }
       return argv[++i];
     };
-    if (a == "--backend")
+    if (a == "--spread-gpus")
+      spreadGpus = true;
+    else if (a == "--backend")
       backendName = next();
     else if (a == "--sizes")
       sizes = next();
@@ -98,7 +103,15 @@ int main(int argc, char** argv)
   }
 
   std::ofstream out(json);
-  out << "{\n  \"backend\": \"" << backendName << "\", \"tolerance\": " << tolerance
+  const int gpus = kind == rte::BackendKind::CUDA ? rte::CudaDeviceCount() : 0;
+  if (spreadGpus && kind != rte::BackendKind::CUDA)
+  {
+    std::fprintf(stderr, "--spread-gpus needs --backend CUDA\n");
+    return 2;
+  }
+  out << "{\n  \"backend\": \"" << backendName << "\", \"spread_over_gpus\": "
+      << (spreadGpus ? "true" : "false") << ", \"cuda_devices\": " << gpus
+      << ", \"tolerance\": " << tolerance
       << ", \"scene\": \"Cloud\",\n  \"runs\": [\n";
   bool first = true;
   std::printf("%-14s %5s %3s %6s %10s %9s %9s %7s %10s %s\n", "grid", "slabs", "K", "iters",
@@ -122,6 +135,7 @@ int main(int argc, char** argv)
       opt.slabs = slabs;
       opt.backend = kind;
       opt.cpuThreadsPerSlab = threads > 0 ? std::max(1, threads / slabs) : 0;
+      opt.spreadOverGpus = spreadGpus;
       std::vector<rte::SlabState> states;
       rte::SlabRunResult prepared;
       rte::Status st = rte::PrepareSlabs(scene, opt, states, prepared);
@@ -175,6 +189,7 @@ int main(int argc, char** argv)
             << 1000.0 * total / std::max(its, 1) << ", \"communication_seconds\": " << comm
             << ", \"communication_seconds_max\": " << commMax
             << ", \"initial_approximation_seconds\": " << initSeconds
+            << ", \"gpus_used\": " << (spreadGpus ? std::min(slabs, gpus) : (gpus > 0 ? 1 : 0))
             << ", \"error_vs_one_slab\": " << error << ", \"device\": \""
             << prepared.backendDescriptions[0] << "\"}";
         first = false;

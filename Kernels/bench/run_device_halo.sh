@@ -27,3 +27,10 @@ tail -1 /tmp/random_CUDA.log
   --periods 1,2,4,8,16 --tolerance "$TOL" --json "$OUT/halo_cuda.json" 2>&1 | tee "$OUT/halo_cuda.log"
 /tmp/rte-build/bench/rte_halo_bench --backend CPU --sizes "$CPU_SIZES" --slabs 1,2,4 \
   --periods 1,2,4,8,16 --tolerance "$TOL" --threads "$(nproc)" --json "$OUT/halo_cpu.json" 2>&1 | tee "$OUT/halo_cpu.log"
+# Several GPUs (issue 9): one slab per GPU, the same sizes, slab counts up to the GPU count.
+GPUS=$(nvidia-smi -L 2>/dev/null | wc -l)
+if [ "$GPUS" -ge 2 ]; then
+  SLABS=1,2; [ "$GPUS" -ge 4 ] && SLABS=1,2,4
+  /tmp/rte-build/bench/rte_halo_bench --backend CUDA --spread-gpus --sizes "$SIZES" --slabs "$SLABS" \
+    --periods 1,2,4,8,16 --tolerance "$TOL" --json "$OUT/halo_multigpu.json" 2>&1 | tee "$OUT/halo_multigpu.log"
+fi

@@ -10,7 +10,8 @@ namespace rte
 std::unique_ptr<Backend> CreateOpenCLBackend(std::string* why);
 #endif
 #ifdef RTE_HAVE_CUDA
-std::unique_ptr<Backend> CreateCudaBackend(std::string* why);
+std::unique_ptr<Backend> CreateCudaBackend(std::string* why, int device);
+int CountCudaDevices();
 #endif
 
 const char* BackendKindName(BackendKind kind)
@@ -59,7 +60,7 @@ std::unique_ptr<Backend> TryCreate(BackendKind kind, std::string* why, int cpuTh
 #endif
     case BackendKind::CUDA:
 #ifdef RTE_HAVE_CUDA
-      return CreateCudaBackend(why);
+      return CreateCudaBackend(why, -1);
 #else
       *why = "this build has no CUDA backend (configure with RTE_ENABLE_CUDA=ON)";
       return nullptr;
@@ -99,7 +100,7 @@ std::unique_ptr<Backend> CreateBackend(BackendKind requested, std::string* note,
     std::unique_ptr<Backend> b = TryCreate(kind, &why, cpuThreads);
     if (b && kind != BackendKind::CPU && b->OnHostCpu())
     {
-      // OpenCL on the host's CPU (PoCL) runs the iteration at a sixth of the CPU backend's
+      // OpenCL on the host's CPU (PoCL) runs the iteration at about a tenth of the CPU backend's
       // speed (BENCHMARKS.md): Auto goes on to the CPU backend; asking for OpenCL still works
       log += b->Description() + " skipped (a CPU device: the CPU backend is faster); ";
       continue;
@@ -119,6 +120,27 @@ std::unique_ptr<Backend> CreateBackend(BackendKind requested, std::string* note,
     *note = log;
   }
   return nullptr;
+}
+
+int CudaDeviceCount()
+{
+#ifdef RTE_HAVE_CUDA
+  return CountCudaDevices();
+#else
+  return 0;
+#endif
+}
+
+std::unique_ptr<Backend> CreateCudaBackendOn(int device, std::string* why)
+{
+#ifdef RTE_HAVE_CUDA
+  return CreateCudaBackend(why, device);
+#else
+  (void)device;
+  if (why)
+    *why = "this build has no CUDA backend (configure with RTE_ENABLE_CUDA=ON)";
+  return nullptr;
+#endif
 }
 
 } // namespace rte

@@ -227,8 +227,12 @@ Status PrepareSlabs(const Scene& scene, const SlabRunOptions& opt, std::vector<S
     if (!out)
       return;
     std::string note;
-    state.backend = opt.backend == BackendKind::CPU ? CreateCpuBackend(threads)
-                                                    : CreateBackend(opt.backend, &note, threads);
+    if (opt.backend == BackendKind::CPU)
+      state.backend = CreateCpuBackend(threads);
+    else if (opt.backend == BackendKind::CUDA && opt.spreadOverGpus && CudaDeviceCount() > 0)
+      state.backend = CreateCudaBackendOn(s % CudaDeviceCount(), &note);
+    else
+      state.backend = CreateBackend(opt.backend, &note, threads);
     if (!state.backend || state.backend->Kind() != opt.backend)
     {
       out = Status::Error(ErrorCode::BackendUnavailable,

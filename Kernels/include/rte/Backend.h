@@ -130,4 +130,9 @@ std::unique_ptr<Backend> CreateBackend(BackendKind requested, std::string* note,
 // The CPU backend (always available). threads <= 0: hardware concurrency or RTE_NUM_THREADS.
 std::unique_ptr<Backend> CreateCpuBackend(int threads);
 
+// The number of CUDA devices (0 without CUDA), and the CUDA backend on device `device` of
+// them (null with `why` when there is no such device): one slab per GPU.
+int CudaDeviceCount();
+std::unique_ptr<Backend> CreateCudaBackendOn(int device, std::string* why);
+
 } // namespace rte

@@ -27,6 +27,9 @@ struct SlabRunOptions
   int slabs = 1;
   BackendKind backend = BackendKind::CPU;
   int cpuThreadsPerSlab = 0; // CPU backend: threads per slab (0: hardware threads / slabs)
+  // CUDA: slab s on device s % CudaDeviceCount() (one slab per GPU when there are as many GPUs
+  // as slabs) instead of every slab on RTE_CUDA_DEVICE / device 0
+  bool spreadOverGpus = false;
   PipelineOptions pipeline;
 };
 

@@ -498,7 +498,19 @@ double CudaCopyBandwidth()
 
 } // namespace
 
-std::unique_ptr<Backend> CreateCudaBackend(std::string* why)
+int CountCudaDevices()
+{
+  int count = 0;
+  if (cudaGetDeviceCount(&count) != cudaSuccess)
+  {
+    (void)cudaGetLastError();
+    return 0;
+  }
+  return count;
+}
+
+// device < 0: RTE_CUDA_DEVICE, or 0
+std::unique_ptr<Backend> CreateCudaBackend(std::string* why, int requestedDevice)
 {
   int count = 0;
   cudaError_t e = cudaGetDeviceCount(&count);
@@ -509,16 +521,17 @@ std::unique_ptr<Backend> CreateCudaBackend(std::string* why)
       *why = e != cudaSuccess ? "no usable CUDA device (" + CudaError(e) + ")" : "no CUDA device";
     return nullptr;
   }
-  int device = 0;
-  if (const char* env = std::getenv("RTE_CUDA_DEVICE"))
+  int device = requestedDevice;
+  const char* env = std::getenv("RTE_CUDA_DEVICE");
+  if (device < 0)
   {
-    device = std::atoi(env);
+    device = env ? std::atoi(env) : 0;
   }
   if (device < 0 || device >= count)
   {
     if (why)
-      *why = "RTE_CUDA_DEVICE=" + std::to_string(device) + " but there are " +
-        std::to_string(count) + " CUDA devices";
+      *why = std::string(requestedDevice < 0 ? "RTE_CUDA_DEVICE=" : "CUDA device ") +
+        std::to_string(device) + " but there are " + std::to_string(count) + " CUDA devices";
     return nullptr;
   }
   cudaDeviceProp prop;
