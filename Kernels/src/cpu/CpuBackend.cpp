@@ -410,46 +410,48 @@ private:
         st.endInflow = this->EndInflow.data();
         for (std::size_t t = tBegin; t < tEnd; ++t)
         {
-        const int band = static_cast<int>(t % static_cast<std::size_t>(bands));
-        const int chunk = static_cast<int>(t / static_cast<std::size_t>(bands));
-        const int jBegin = band * bandRows, jEnd = std::min(lat.ny, jBegin + bandRows);
-        const int kFirst = lat.kBegin + chunk * chunkLayers;
-        const int kLast = std::min(lat.kEnd, kFirst + chunkLayers);
-        for (int k = kFirst; k < kLast; ++k)
-        for (int j = jBegin; j < jEnd; ++j)
-        {
-          const long base = (static_cast<long>(k) * lat.ny + j) * lat.nx;
-          for (int d = 0; d < RTE_NUM_DIRS; ++d)
+          const int band = static_cast<int>(t % static_cast<std::size_t>(bands));
+          const int chunk = static_cast<int>(t / static_cast<std::size_t>(bands));
+          const int jBegin = band * bandRows, jEnd = std::min(lat.ny, jBegin + bandRows);
+          const int kFirst = lat.kBegin + chunk * chunkLayers;
+          const int kLast = std::min(lat.kEnd, kFirst + chunkLayers);
+          for (int k = kFirst; k < kLast; ++k)
           {
-            st.own[d] = cur + d * n + base;
-            st.src[d] = this->Src + d * n + base;
-            st.dst[d] = next + d * n + base;
-          }
-          for (int c = 0; c < 3; ++c)
-          {
-            st.alpha[c] = this->Alpha[c].data() + base;
-          }
-          st.albedo = this->Albedo.data() + base;
-          st.anisotropy = this->Mode == ScatterVarying ? this->Anisotropy.data() + base : nullptr;
-          st.rowInflow = 0;
-          for (int d = 0; d < RTE_NUM_DIRS; ++d)
-          {
-            const int qj = j - this->Offset[d][1], qk = k - this->Offset[d][2];
-            if (qj < 0 || qj >= lat.ny || qk < 0 || qk >= lat.nz)
+            for (int j = jBegin; j < jEnd; ++j)
             {
-              st.rowInflow |= 1 << d;
-              st.in[d] = this->Zeros.data();
-            }
-            else
-            {
-              st.in[d] = cur + d * n + base - this->Upstream[d];
+              const long base = (static_cast<long>(k) * lat.ny + j) * lat.nx;
+              for (int d = 0; d < RTE_NUM_DIRS; ++d)
+              {
+                st.own[d] = cur + d * n + base;
+                st.src[d] = this->Src + d * n + base;
+                st.dst[d] = next + d * n + base;
+              }
+              for (int c = 0; c < 3; ++c)
+              {
+                st.alpha[c] = this->Alpha[c].data() + base;
+              }
+              st.albedo = this->Albedo.data() + base;
+              st.anisotropy = this->Mode == ScatterVarying ? this->Anisotropy.data() + base : nullptr;
+              st.rowInflow = 0;
+              for (int d = 0; d < RTE_NUM_DIRS; ++d)
+              {
+                const int qj = j - this->Offset[d][1], qk = k - this->Offset[d][2];
+                if (qj < 0 || qj >= lat.ny || qk < 0 || qk >= lat.nz)
+                {
+                  st.rowInflow |= 1 << d;
+                  st.in[d] = this->Zeros.data();
+                }
+                else
+                {
+                  st.in[d] = cur + d * n + base - this->Upstream[d];
+                }
+              }
+              float c, m;
+              SweepRow(st, this->Mode, wantResidual, lat.nx, &c, &m);
+              ch += c;
+              mag += m;
             }
           }
-          float c, m;
-          SweepRow(st, this->Mode, wantResidual, lat.nx, &c, &m);
-          ch += c;
-          mag += m;
-        }
         }
         change[worker] += ch;
         magnitude[worker] += mag;
