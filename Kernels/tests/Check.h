@@ -2,6 +2,8 @@
 // which has none, builds them too). Each test program returns non-zero on failure.
 #pragma once
 
+#include "rte/Scenes.h"
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -61,5 +63,19 @@ inline int BackendUnavailable(const char* kind, const std::string& note)
   }
   std::printf("%s backend not available: skipped (%s)\n", kind, note.c_str());
   return 77; // ctest SKIP_RETURN_CODE
+}
+} // namespace rtetest
+
+namespace rtetest
+{
+// The homogeneous cube of the built-in scenes (light at the centre), n^3 points.
+inline rte::Scene Cube(int n, double sigma, double albedo, double g = 0.0)
+{
+  rte::SceneOptions o;
+  o.dims = { { n, n, n } };
+  o.extinction = sigma;
+  o.albedo = albedo;
+  o.anisotropy = g;
+  return rte::MakeScene(rte::SceneKind::HomogeneousCube, o);
 }
 } // namespace rtetest

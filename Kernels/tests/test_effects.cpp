@@ -36,15 +36,7 @@ std::string g_table;
 
 using rte::RelativeL2;
 
-rte::Scene Cube(int n, double sigma, double albedo, double g = 0.0)
-{
-  rte::SceneOptions o;
-  o.dims = { { n, n, n } };
-  o.extinction = sigma;
-  o.albedo = albedo;
-  o.anisotropy = g;
-  return rte::MakeScene(rte::SceneKind::HomogeneousCube, o);
-}
+using rtetest::Cube;
 
 // The rendered radiance of a run: single scattering of the direct term, plus the media term
 // when the run computed one.

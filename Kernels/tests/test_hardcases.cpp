@@ -32,15 +32,7 @@ namespace
 rte::BackendKind g_kind = rte::BackendKind::CPU;
 std::unique_ptr<rte::Backend> g_backend, g_cpu;
 
-rte::Scene Cube(int n, double sigma, double albedo, double g = 0.0)
-{
-  rte::SceneOptions o;
-  o.dims = { { n, n, n } };
-  o.extinction = sigma;
-  o.albedo = albedo;
-  o.anisotropy = g;
-  return rte::MakeScene(rte::SceneKind::HomogeneousCube, o);
-}
+using rtetest::Cube;
 
 using rte::RelativeL2;
 
