@@ -1,0 +1,152 @@
+// rte_solve -- the solver core on a medium from files, without ParaView: the Monte Carlo
+// scene checks (Testing/Python/check_mcx_scenes.py) and their GPU runs use it.
+//
+//   rte_solve --dims NX NY NZ --medium medium.f32 --light X Y Z [--power P] [--spacing H]
+//             [--backend CPU|OpenCL|CUDA] [--iterations N] [--tolerance T]
+//             [--out fluence.f32] [--json result.json]
+//
+// medium.f32: little-endian float32 [sigma_t][albedo][g], NX*NY*NZ values each, x fastest;
+// point (i, j, k) at (i, j, k) * H (origin 0). The light position is in the same world units.
+// fluence.f32: float32 [total fluence][direct fluence] per point (world units). The JSON holds
+// the iterations, the stop reason, the stage times and the energy bookkeeping.
+#include "BenchCommon.h"
+#include "rte/Backend.h"
+#include "rte/Pipeline.h"
+#include "rte/Stages.h"
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+int main(int argc, char** argv)
+{
+  int dims[3] = { 0, 0, 0 };
+  double light[3] = { 0, 0, 0 }, power = 1.0, spacing = 1.0, tolerance = 1e-5;
+  int iterations = 2000;
+  std::string medium, out, json, backendName = "CPU";
+  for (int i = 1; i < argc; ++i)
+  {
+    const std::string a = argv[i];
+    auto need = [&](int n) {
+      if (i + n >= argc)
+      {
+        std::fprintf(stderr, "%s needs %d value(s)\n", a.c_str(), n);
+        std::exit(2);
+      }
+    };
+    if (a == "--dims")
+    {
+      need(3);
+      for (int c = 0; c < 3; ++c)
+        dims[c] = std::atoi(argv[++i]);
+    }
+    else if (a == "--light")
+    {
+      need(3);
+      for (int c = 0; c < 3; ++c)
+        light[c] = std::atof(argv[++i]);
+    }
+    else if (a == "--medium")
+      need(1), medium = argv[++i];
+    else if (a == "--out")
+      need(1), out = argv[++i];
+    else if (a == "--json")
+      need(1), json = argv[++i];
+    else if (a == "--backend")
+      need(1), backendName = argv[++i];
+    else if (a == "--power")
+      need(1), power = std::atof(argv[++i]);
+    else if (a == "--spacing")
+      need(1), spacing = std::atof(argv[++i]);
+    else if (a == "--iterations")
+      need(1), iterations = std::atoi(argv[++i]);
+    else if (a == "--tolerance")
+      need(1), tolerance = std::atof(argv[++i]);
+    else
+    {
+      std::fprintf(stderr, "unknown argument %s\n", a.c_str());
+      return 2;
+    }
+  }
+  const std::size_t n = static_cast<std::size_t>(dims[0]) * dims[1] * dims[2];
+  if (n == 0 || medium.empty())
+  {
+    std::fprintf(stderr, "usage: rte_solve --dims NX NY NZ --medium medium.f32 --light X Y Z ...\n");
+    return 2;
+  }
+  std::vector<float> m(3 * n);
+  std::ifstream f(medium, std::ios::binary);
+  if (!f.read(reinterpret_cast<char*>(m.data()), static_cast<std::streamsize>(m.size() * 4)))
+  {
+    std::fprintf(stderr, "%s: cannot read %zu float32 values\n", medium.c_str(), m.size());
+    return 2;
+  }
+  int exitCode = 0;
+  std::unique_ptr<rte::Backend> backend = rtebench::RequireBackend(backendName, &exitCode);
+  if (!backend)
+    return exitCode;
+
+  rte::Scene scene;
+  for (int c = 0; c < 3; ++c)
+  {
+    scene.grid.dims[c] = dims[c];
+    scene.grid.spacing[c] = spacing;
+  }
+  scene.medium.extinction.assign(m.begin(), m.begin() + n);
+  scene.medium.albedo.assign(m.begin() + n, m.begin() + 2 * n);
+  scene.medium.anisotropy.assign(m.begin() + 2 * n, m.end());
+  rte::PointLight l;
+  l.position = { { light[0], light[1], light[2] } };
+  l.power = power;
+  scene.lights.push_back(l);
+
+  rte::PipelineOptions po;
+  po.iteration.maxIterations = iterations;
+  po.iteration.tolerance = tolerance;
+  rte::PipelineResult r;
+  const auto t0 = std::chrono::steady_clock::now();
+  rte::Status st = rte::RunPipeline(*backend, scene, po, r);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!st)
+  {
+    std::fprintf(stderr, "%s\n", st.message.c_str());
+    return 1;
+  }
+  const std::vector<float> media = rte::MediaFluence(r.problem, r.radiance);
+  const double scale = r.problem.FluenceScale();
+  std::vector<float> fluence(2 * n);
+  for (std::size_t p = 0; p < n; ++p)
+  {
+    fluence[p] = static_cast<float>((static_cast<double>(media[p]) + r.initial.directFluence[p]) * scale);
+    fluence[n + p] = static_cast<float>(r.initial.directFluence[p] * scale);
+  }
+  if (!out.empty())
+  {
+    std::ofstream o(out, std::ios::binary);
+    o.write(reinterpret_cast<const char*>(fluence.data()),
+            static_cast<std::streamsize>(fluence.size() * 4));
+  }
+  const rte::EnergyBalance b =
+    rte::ComputeEnergyBalance(r.problem, r.initial.opticalDepth, r.initial.source, r.radiance);
+  std::printf("%s: %d iterations (%s, residual %.2e), initial %.3f s, total %.3f s\n",
+              backend->Description().c_str(), r.report.iterations,
+              rte::StopReasonName(r.report.reason), r.report.residual, r.initialSeconds, seconds);
+  if (!json.empty())
+  {
+    std::ofstream j(json);
+    j << "{\"backend\": \"" << backend->Description() << "\", \"iterations\": " << r.report.iterations
+      << ", \"stop\": \"" << rte::StopReasonName(r.report.reason) << "\", \"residual\": "
+      << r.report.residual << ", \"initial_seconds\": " << r.initialSeconds
+      << ", \"iteration_seconds\": " << r.report.seconds << ", \"seconds\": " << seconds
+      << ", \"emitted\": " << b.emitted << ", \"direct_absorbed\": " << b.directAbsorbed
+      << ", \"direct_scattered\": " << b.directScattered << ", \"direct_collided\": "
+      << b.directCollided << ", \"media_absorbed\": " << b.mediaAbsorbed
+      << ", \"media_absorbed_from_fluence\": " << b.mediaAbsorbedFromFluence
+      << ", \"media_escaped\": " << b.mediaEscaped << "}\n";
+  }
+  return 0;
+}

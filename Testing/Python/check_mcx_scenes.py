@@ -1,0 +1,123 @@
+"""The solver against MCX on the reference scenes of Testing/Reference/mcx_scenes.py (issue 13):
+64^3 voxels of 1 mm, one isotropic point light, vacuum boundary; references of 1e8 photons each
+in Testing/Data/MCX/ (generated on the device machine with pmcx; see that module).
+
+For every scene it runs the core's command-line solver (rte_solve, no ParaView) to convergence
+(relative residual 1e-5, at most 4000 iterations) and prints, next to the issue's targets:
+  * l2: the total fluence's relative L2 error over the medium's voxels at least 3 voxels from
+    the light (energy-weighted: sqrt(sum (phi - ref)^2 / sum ref^2));
+  * mean_rel: the mean of |phi - ref| / ref over the voxels at least 3 from the light whose
+    reference lies within 6 decades of the peak there and whose Monte Carlo standard error is
+    below 2 % (so that the Monte Carlo's own noise does not dominate a 5 % target);
+  * absorbed: the absorbed power (the solver's bookkeeping, direct + media) against MCX's own
+    absorbed fraction, relative.
+The solver gives point values at the voxel centres; MCX gives voxel averages. Both are compared
+as they are: beyond 3 voxels from the light the difference of the two is below 1 % here.
+
+With --check the script fails when a scene's error exceeds its regression bound (BOUNDS below:
+about 1.25x what was measured when the bound was set, so that a change that makes the physics
+worse fails; the bounds are NOT the issue's targets, which are printed beside them and recorded
+as met or not in the JSON). --json writes every number.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "Reference"))
+import mcx_scenes  # noqa: E402
+
+TARGETS = {"l2": 0.05, "mean_rel": 0.05, "absorbed": 0.01}
+# scene -> (l2, mean_rel, |absorbed|) regression bounds; see the docstring.
+BOUNDS = {}
+
+
+def metrics(phi, ref, rel_sem, st, alb, light, absorbed, ref_absorbed):
+    n = ref.shape[0]
+    z, y, x = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
+    d = np.sqrt((x - light[0]) ** 2 + (y - light[1]) ** 2 + (z - light[2]) ** 2)
+    m = (d >= 3.0) & (st > 0)
+    l2 = float(np.sqrt(((phi - ref)[m] ** 2).sum() / (ref[m] ** 2).sum()))
+    peak = float(ref[m].max())
+    m6 = m & (ref >= 1e-6 * peak) & (rel_sem < 0.02)
+    mean_rel = float(np.mean(np.abs(phi[m6] - ref[m6]) / ref[m6]))
+    return {"l2": l2, "mean_rel": mean_rel, "mean_rel_voxels": int(m6.sum()),
+            "absorbed": absorbed, "mcx_absorbed": ref_absorbed,
+            "absorbed_rel": absorbed / ref_absorbed - 1.0}
+
+
+def run_scene(name, solver, backend, work, extra):
+    st, alb, g, light, desc = mcx_scenes.scene(name)
+    ref = np.load(os.path.join(HERE, "..", "Data", "MCX", name + ".npz"))
+    n = st.shape[0]
+    med = os.path.join(work, name + ".f32")
+    np.concatenate([st.ravel(), alb.ravel(), g.ravel()]).astype("<f4").tofile(med)
+    out = os.path.join(work, name + ".out.f32")
+    js = os.path.join(work, name + ".json")
+    cmd = [solver, "--dims", str(n), str(n), str(n), "--medium", med, "--light"] + \
+        [repr(float(c)) for c in light] + ["--backend", backend, "--iterations", "4000",
+                                          "--tolerance", "1e-5", "--out", out, "--json", js] + extra
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise RuntimeError("%s failed (%d): %s %s" % (" ".join(cmd), p.returncode, p.stdout, p.stderr))
+    raw = np.fromfile(out, dtype="<f4").astype(float)
+    phi = raw[: n ** 3].reshape(st.shape)
+    with open(js) as f:
+        info = json.load(f)
+    absorbed = (info["direct_absorbed"] + info["media_absorbed"]) / info["emitted"]
+    r = metrics(phi, ref["fluence"].astype(float), ref["rel_sem"].astype(float), st, alb, light,
+                absorbed, float(ref["absorbed"]))
+    r.update(description=desc, iterations=info["iterations"], stop=info["stop"],
+             seconds=info["seconds"], backend=info["backend"],
+             media_absorbed=info["media_absorbed"] / info["emitted"],
+             direct_balance=(info["direct_collided"]) / info["emitted"])
+    return r
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--solver", required=True, help="the rte_solve executable")
+    ap.add_argument("--backend", default="CPU")
+    ap.add_argument("--scenes", nargs="*", default=sorted(mcx_scenes.SCENES))
+    ap.add_argument("--json", help="write the results here")
+    ap.add_argument("--check", action="store_true", help="fail beyond the regression bounds")
+    ap.add_argument("--work", default=None)
+    a = ap.parse_args()
+    work = a.work or tempfile.mkdtemp(prefix="rte_mcx_")
+    os.makedirs(work, exist_ok=True)
+    results, failures = {}, []
+    print("%-16s %6s %8s %9s %10s %6s  (targets: l2 %.0f%%, mean_rel %.0f%%, absorbed %.0f%%)"
+          % ("scene", "l2", "mean_rel", "absorbed", "iterations", "s", 100 * TARGETS["l2"],
+             100 * TARGETS["mean_rel"], 100 * TARGETS["absorbed"]))
+    for name in a.scenes:
+        r = run_scene(name, a.solver, a.backend, work, [])
+        r["targets_met"] = {"l2": r["l2"] <= TARGETS["l2"], "mean_rel": r["mean_rel"] <= TARGETS["mean_rel"],
+                            "absorbed": abs(r["absorbed_rel"]) <= TARGETS["absorbed"]}
+        results[name] = r
+        bound = BOUNDS.get(name)
+        line = "%-16s %5.1f%% %7.1f%% %+8.2f%% %10d %6.1f" % (
+            name, 100 * r["l2"], 100 * r["mean_rel"], 100 * r["absorbed_rel"], r["iterations"], r["seconds"])
+        if bound:
+            ok = r["l2"] <= bound[0] and r["mean_rel"] <= bound[1] and abs(r["absorbed_rel"]) <= bound[2]
+            line += "  bound %.0f%%/%.0f%%/%.1f%% %s" % (100 * bound[0], 100 * bound[1], 100 * bound[2],
+                                                         "ok" if ok else "FAIL")
+            if not ok:
+                failures.append(name)
+        print(line, flush=True)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"backend": a.backend, "targets": TARGETS, "bounds": BOUNDS, "scenes": results}, f,
+                      indent=1)
+    if a.check and failures:
+        print("beyond the regression bounds: " + ", ".join(failures))
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
