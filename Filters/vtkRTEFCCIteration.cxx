@@ -435,7 +435,10 @@ int vtkRTEFCCIteration::RequestData(
   {
     eb = rte::ComputeEnergyBalance(problem, depth, source, radiance, options.quadrature);
   }
-  double sums[4] = { eb.directAbsorbed, eb.directScattered, eb.mediaAbsorbed, eb.mediaEscaped };
+  // MediaAbsorbedPower: sigma_a * MediaFluence * V, the physical absorption (never negative);
+  // MediaEscapedPower: the discrete outflow through the boundary
+  double sums[4] = { eb.directAbsorbed, eb.directScattered, eb.mediaAbsorbedFromFluence,
+    eb.mediaEscaped };
   comm.AllReduceSum(sums, 4);
   double emitted = 0.0;
   for (const rte::PointLight& l : scene.lights)

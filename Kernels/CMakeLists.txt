@@ -19,6 +19,7 @@ add_library(rteKernels STATIC
   src/PhaseTable.cpp
   src/Problem.cpp
   src/Stages.cpp
+  src/Collided.cpp
   src/Scenes.cpp
   src/Pipeline.cpp
   src/Slabs.cpp

@@ -20,6 +20,14 @@ add_test(NAME Reference.VoxelMC COMMAND "${RTE_SYSTEM_PYTHON}"
 add_test(NAME Reference.MCX COMMAND "${RTE_SYSTEM_PYTHON}"
   "${CMAKE_CURRENT_SOURCE_DIR}/Python/ref_check_mcx.py" --mc-voxel "$<TARGET_FILE:rte_mc_voxel>"
   --mcx-path "${PROJECT_SOURCE_DIR}/.mcx" --work "${CMAKE_CURRENT_BINARY_DIR}")
+# The solver against MCX (1e8 photons per scene, committed in Data/MCX/) on the scenes users
+# bring (Reference/mcx_scenes.py): the errors printed next to the issue's targets, checked
+# against regression bounds, on the CPU backend (the other backends agree with it to 1e-4:
+# Kernels.Backends, Kernels.HardCases.*; on the GPU machine the script runs with --backend).
+add_test(NAME Reference.MCXScenes.CPU COMMAND "${RTE_SYSTEM_PYTHON}"
+  "${CMAKE_CURRENT_SOURCE_DIR}/Python/check_mcx_scenes.py" --solver "$<TARGET_FILE:rte_solve>"
+  --backend CPU --check --work "${CMAKE_CURRENT_BINARY_DIR}/mcx_scenes_cpu")
+set_tests_properties(Reference.MCXScenes.CPU PROPERTIES LABELS "reference;accuracy" TIMEOUT 900)
 set_tests_properties(Reference.VoxelMC Reference.MCX PROPERTIES LABELS "reference" TIMEOUT 900)
 set_tests_properties(Reference.MCX PROPERTIES SKIP_RETURN_CODE 77)
 

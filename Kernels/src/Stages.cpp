@@ -1,5 +1,6 @@
 #include "rte/Stages.h"
 
+#include "rte/Collided.h"
 #include "rte/Physics.h"
 
 #include "BackendCommon.h"
@@ -41,6 +42,87 @@ void MarchFieldLayers(const Problem& problem, int kBegin, int kEnd, std::vector<
   }
 }
 } // namespace
+
+std::vector<double> CollidedPowerAllLights(const Problem& problem,
+                                           const std::vector<float>& opticalDepth)
+{
+  std::vector<double> total(problem.StoredPoints(), 0.0);
+  for (int l = 0; l < static_cast<int>(problem.lights.size()); ++l)
+  {
+    const CollidedResult c = CollidedPower(problem, opticalDepth, l);
+    for (std::size_t p = 0; p < total.size(); ++p)
+      total[p] += c.power[p];
+  }
+  return total;
+}
+
+void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opticalDepth,
+                           RadianceField& source)
+{
+  const RteLattice& lat = problem.lattice;
+  const std::size_t n = problem.StoredPoints();
+  const int numLights = static_cast<int>(problem.lights.size());
+  std::vector<std::vector<double>> collided(static_cast<std::size_t>(numLights));
+  for (int l = 0; l < numLights; ++l)
+  {
+    collided[l] = CollidedPower(problem, opticalDepth, l).power;
+  }
+  source.Resize(n);
+  const float volume = lat.sx * lat.sy * lat.sz;
+  float stepLength[3];
+  rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
+  for (int k = 0; k < lat.nz; ++k)
+    for (int j = 0; j < lat.ny; ++j)
+      for (int i = 0; i < lat.nx; ++i)
+      {
+        const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+        const float sigmaT = problem.extinction[p];
+        const float albedo = problem.albedo[p];
+        if (!(sigmaT > 0.0f) || !(albedo > 0.0f))
+          continue;
+        const float g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
+        float kappa[5];
+        const float gamma = rtePhaseKernel(problem.phaseTable.data(), g, kappa);
+        // what the update injects per unit Q_e in each direction (half steps at the boundary)
+        float unit[RTE_NUM_DIRS];
+        for (int d = 0; d < RTE_NUM_DIRS; ++d)
+        {
+          int ox, oy, oz;
+          rteDirectionOffset(d, &ox, &oy, &oz);
+          const int a = i - ox, b = j - oy, c = k - oz;
+          const int half = (a < 0 || a >= lat.nx || b < 0 || b >= lat.ny || c < 0 || c >= lat.nz) ? 1 : 0;
+          unit[d] = rteSourceBeamPower(sigmaT, stepLength[rteDirectionPlane(d)], volume, half);
+        }
+        double q[RTE_NUM_DIRS] = { 0 };
+        const RteVec3 x = rteVec3(i * lat.sx, j * lat.sy, (k + lat.kGlobal) * lat.sz);
+        for (int l = 0; l < numLights; ++l)
+        {
+          const double scattered = albedo * collided[l][p];
+          if (!(scattered > 0.0))
+            continue;
+          // the shares of the 12 directions: the phase function from the light's direction
+          float weight[RTE_NUM_DIRS];
+          const RteLight& light = problem.lights[l];
+          const RteVec3 rel = rteSub(x, rteVec3(light.x, light.y, light.z));
+          const float r = rteLength(rel);
+          if (std::fabs(gamma) < 1e-6f || !(r > 0.0f))
+          {
+            for (int d = 0; d < RTE_NUM_DIRS; ++d)
+              weight[d] = 1.0f / RTE_NUM_DIRS;
+          }
+          else
+          {
+            rtePhaseWeightsToward(rteVec3(rel.x / r, rel.y / r, rel.z / r), gamma, lat.sx, lat.sy,
+                                  lat.sz, weight);
+          }
+          for (int d = 0; d < RTE_NUM_DIRS; ++d)
+            if (unit[d] > 0.0f)
+              q[d] += scattered * weight[d] / unit[d];
+        }
+        for (int d = 0; d < RTE_NUM_DIRS; ++d)
+          source.data[d * n + p] = static_cast<float>(q[d]);
+      }
+}
 
 const char* StopReasonName(StopReason reason)
 {
@@ -90,7 +172,13 @@ Status RunInitialApproximation(Backend& backend, const Problem& problem,
   {
     return st;
   }
-  return backend.InitialApproximation(problem, marchField, options, result, progress);
+  st = backend.InitialApproximation(problem, marchField, options, result, progress);
+  if (!st)
+  {
+    return st;
+  }
+  ComputeCollidedSource(problem, result.opticalDepth, result.source);
+  return Status::Success();
 }
 
 Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceField& source,
@@ -321,12 +409,11 @@ EnergyBalance ComputeEnergyBalance(const Problem& problem, const std::vector<flo
   EnergyBalance b;
   const RteLattice lat = problem.lattice;
   const std::size_t n = problem.StoredPoints();
-  const int numLights = static_cast<int>(problem.lights.size());
   const float volume = lat.sx * lat.sy * lat.sz;
-  const float ballRadius = rteCellBallRadius(lat.sx, lat.sy, lat.sz);
   float stepLength[3];
   rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
   float incoming[RTE_NUM_DIRS], outgoing[RTE_NUM_DIRS], q[RTE_NUM_DIRS];
+  const std::vector<double> collided = CollidedPowerAllLights(problem, opticalDepth);
   for (int k = lat.kBegin; k < lat.kEnd; ++k)
   {
     for (int j = 0; j < lat.ny; ++j)
@@ -361,21 +448,9 @@ EnergyBalance ComputeEnergyBalance(const Problem& problem, const std::vector<flo
           rteMediaFluencePoint(incoming, outgoing) * volume;
         b.mediaEscaped += escaped;
         b.directScattered += sourcePower;
-        // direct light absorbed within the cell: sigma_a times the effective cell fluence
-        RteVec3 x = rteVec3(i * lat.sx, j * lat.sy, (k + lat.kGlobal) * lat.sz);
-        for (int l = 0; l < numLights; ++l)
-        {
-          const RteLight light = problem.lights[l];
-          RteVec3 rel = rteSub(x, rteVec3(light.x, light.y, light.z));
-          const float r = rteLength(rel);
-          RteVec3 omega = r > 0.0f ? rteVec3(rel.x / r, rel.y / r, rel.z / r) : rteVec3(0, 0, 1);
-          const float phiCell = rteDirectCellFluence(light.intensity,
-            opticalDepth[p * numLights + l], problem.extinction[p],
-            rteInverseSquareBallAverage(r, ballRadius), omega, lat.sx, lat.sy, lat.sz);
-          b.directAbsorbed +=
-            (1.0 - problem.albedo[p]) * problem.extinction[p] * phiCell * volume;
-          b.directCollided += problem.extinction[p] * phiCell * volume;
-        }
+        // the direct light's collisions in the cell (rte/Collided.h), of which 1 - a absorbed
+        b.directAbsorbed += (1.0 - problem.albedo[p]) * collided[p];
+        b.directCollided += collided[p];
       }
     }
   }

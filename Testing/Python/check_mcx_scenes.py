@@ -9,8 +9,8 @@ For every scene it runs the core's command-line solver (rte_solve, no ParaView) 
   * mean_rel: the mean of |phi - ref| / ref over the voxels at least 3 from the light whose
     reference lies within 6 decades of the peak there and whose Monte Carlo standard error is
     below 2 % (so that the Monte Carlo's own noise does not dominate a 5 % target);
-  * absorbed: the absorbed power (the solver's bookkeeping, direct + media) against MCX's own
-    absorbed fraction, relative.
+  * absorbed: the absorbed power, the direct light's (1 - albedo of its collisions) plus
+    sigma_a * MediaFluence * V over the voxels, against MCX's own absorbed fraction, relative.
 The solver gives point values at the voxel centres; MCX gives voxel averages. Both are compared
 as they are: beyond 3 voxels from the light the difference of the two is below 1 % here.
 
@@ -33,8 +33,20 @@ sys.path.insert(0, os.path.join(HERE, "..", "Reference"))
 import mcx_scenes  # noqa: E402
 
 TARGETS = {"l2": 0.05, "mean_rel": 0.05, "absorbed": 0.01}
-# scene -> (l2, mean_rel, |absorbed|) regression bounds; see the docstring.
-BOUNDS = {}
+# scene -> (l2, mean_rel, |absorbed|) regression bounds, set on 2026-12-15 from the CPU
+# backend's run of the exact collided source (docs/accuracy/mcx_scenes.json) at about 1.25x the
+# measured errors, and at the 1 % target for the absorbed power where that is met.
+BOUNDS = {
+    "albedo050": (0.38, 0.98, 0.01),
+    "albedo090": (0.18, 1.6, 0.01),
+    "albedo099": (0.21, 0.50, 0.03),
+    "inclusion": (0.44, 1.36, 0.04),
+    "light_outside": (0.22, 0.35, 0.10),
+    "thin_albedo090": (0.27, 0.16, 0.01),
+    "tissue_g09": (1.15, 32.0, 0.29),
+    "two_layers": (0.88, 3.7, 0.06),
+    "void_near_light": (0.47, 1.42, 0.01),
+}
 
 
 def metrics(phi, ref, rel_sem, st, alb, light, absorbed, ref_absorbed):
@@ -69,7 +81,7 @@ def run_scene(name, solver, backend, work, extra):
     phi = raw[: n ** 3].reshape(st.shape)
     with open(js) as f:
         info = json.load(f)
-    absorbed = (info["direct_absorbed"] + info["media_absorbed"]) / info["emitted"]
+    absorbed = (info["direct_absorbed"] + info["media_absorbed_from_fluence"]) / info["emitted"]
     r = metrics(phi, ref["fluence"].astype(float), ref["rel_sem"].astype(float), st, alb, light,
                 absorbed, float(ref["absorbed"]))
     r.update(description=desc, iterations=info["iterations"], stop=info["stop"],
@@ -77,6 +89,25 @@ def run_scene(name, solver, backend, work, extra):
              media_absorbed=info["media_absorbed"] / info["emitted"],
              direct_balance=(info["direct_collided"]) / info["emitted"])
     return r
+
+
+def markdown_table(specs):
+    """Columns l2 / mean_rel / absorbed for each LABEL=JSON, a row per scene."""
+    runs = []
+    for spec in specs:
+        label, path = spec.split("=", 1)
+        with open(path) as f:
+            runs.append((label, json.load(f)))
+    head = "| scene | " + " | ".join("%s: L2 / mean rel. / absorbed" % l for l, _ in runs) + " |"
+    rows = [head, "|---|" + "---|" * len(runs)]
+    for name in sorted(runs[0][1]["scenes"]):
+        cells = []
+        for _, r in runs:
+            s = r["scenes"].get(name)
+            cells.append("%.1f%% / %.1f%% / %+.2f%%" % (100 * s["l2"], 100 * s["mean_rel"],
+                                                        100 * s["absorbed_rel"]) if s else "-")
+        rows.append("| %s | %s |" % (name, " | ".join(cells)))
+    return "\n".join(rows)
 
 
 def main():
@@ -87,7 +118,12 @@ def main():
     ap.add_argument("--json", help="write the results here")
     ap.add_argument("--check", action="store_true", help="fail beyond the regression bounds")
     ap.add_argument("--work", default=None)
+    ap.add_argument("--markdown", nargs="+", metavar=("LABEL=JSON", "..."),
+                    help="print a Markdown table of earlier --json results (no solving)")
     a = ap.parse_args()
+    if a.markdown:
+        print(markdown_table(a.markdown))
+        return 0
     work = a.work or tempfile.mkdtemp(prefix="rte_mcx_")
     os.makedirs(work, exist_ok=True)
     results, failures = {}, []

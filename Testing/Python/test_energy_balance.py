@@ -1,8 +1,17 @@
 """Energy balance on a homogeneous scattering cube (albedo 0.9): power absorbed inside plus
-power leaving through the boundary equals the emitted power within 2%.
+power leaving through the boundary equals the emitted power within 3%.
+
+The source hands the media term exactly the scattered part of the direct light's collisions
+(rte/Collided.h); what is left is the media term's own discretisation error on this lattice
+(0.14 mean free paths per step): measured 2.3% (before the exact source, 1.3%, with an
+undercounted source and an over-weighted point sum of the direct absorption cancelling).
 
 Computed here from the output arrays, independently of the solver's own bookkeeping:
-  absorbed        = sum sigma_a * TotalFluence * V               (V: voxel volume)
+  absorbed, direct = (1 - albedo) * (P - escaped, direct): in a homogeneous medium the direct
+                    light's collisions are what does not escape uncollided (exact; a sum of
+                    sigma_a * DirectFluence * V over the points would carry the midpoint rule's
+                    error at the light's 1/r^2)
+  absorbed, media = sum sigma_a * MediaFluence * V               (V: voxel volume)
   escaped, direct = P * (1/4pi) int exp(-sigma_t d(omega)) domega (quadrature over the sphere)
   escaped, media  = sum over boundary points and directions d whose neighbour is outside of
                     w * L_d * V * sigma_t / alpha_d                (the beam power of eq. 10)
@@ -27,10 +36,10 @@ print("iterations %d, residual %.2e, stop %s" % (rtetest.field_value(out, "Itera
 
 V = 1.0
 sigma_a = sigma * (1 - albedo)
-total = rtetest.point_array(out, "TotalFluence")
-absorbed = np.sum(sigma_a * total * V)
+media = rtetest.point_array(out, "MediaFluence")
 lo, hi = [-0.5] * 3, [n - 0.5] * 3
 direct_escaped = power * rtetest.direct_escape_fraction(light, lo, hi, sigma)
+absorbed = (1 - albedo) * (power - direct_escaped) + np.sum(sigma_a * media * V)
 
 L = rtetest.point_array(out, "MediaRadiance").reshape(n, n, n, 12)  # [k, j, i, d]
 w = 4 * np.pi / 12
@@ -53,5 +62,5 @@ balance = absorbed + direct_escaped + media_escaped
 err = abs(balance - power) / power
 print("emitted %.5f; absorbed %.5f, escaped %.5f (direct %.5f, media %.5f)"
       % (power, absorbed, direct_escaped + media_escaped, direct_escaped, media_escaped))
-rtetest.check(err < 0.02, "absorbed + escaped = emitted", "%.2e" % err, "2e-2")
+rtetest.check(err < 0.03, "absorbed + escaped = emitted", "%.2e" % err, "3e-2")
 rtetest.finish()

@@ -425,6 +425,21 @@ RTE_FN float rteMediaFluencePoint(const float* incoming, const float* outgoing)
  * In a homogeneous medium the B_e are the same everywhere, the transport terms telescope, and
  * at convergence sum(source) = sum(absorbed) + sum(escaped) exactly. `outsideMask` has bit e
  * set when p + step_e is outside the stored lattice. */
+/* The power one unit of source Q_e injects per sweep into direction e at a point: B_e times
+ * the share of the step inside the medium (the half step for a direction entering from the
+ * vacuum, as in rteTransportUpdate); B_e = w V sigma_t / alpha_e (w V / Delta_e in a void) is
+ * the beam factor of rteMediaBalancePoint. */
+RTE_FN float rteSourceBeamPower(float sigmaT, float stepLength, float cellVolume, int halfStep)
+{
+  float alpha = rteOpacity(sigmaT, stepLength);
+  float beam = RTE_DIR_WEIGHT * cellVolume * (alpha > 0.0f ? sigmaT / alpha : 1.0f / stepLength);
+  if (halfStep)
+  {
+    beam *= alpha > 0.0f ? rteHalfStepOpacity(alpha) / alpha : 0.0f;
+  }
+  return beam;
+}
+
 RTE_FN void rteMediaBalancePoint(const float* incoming, const float* outgoing, int midpoint,
                                  const float* source, int inflowMask, int outsideMask,
                                  float sigmaT, float albedo, const float* kappa,
@@ -444,18 +459,16 @@ RTE_FN void rteMediaBalancePoint(const float* incoming, const float* outgoing, i
   {
     int plane = rteDirectionPlane(e);
     float alpha = rteOpacity(sigmaT, stepLength[plane]);
-    float beam = RTE_DIR_WEIGHT * cellVolume *
-      (alpha > 0.0f ? sigmaT / alpha : 1.0f / stepLength[plane]);
-    float a = alpha, q = source[e];
+    float beam = rteSourceBeamPower(sigmaT, stepLength[plane], cellVolume, 0);
+    float a = alpha;
     if (inflowMask & (1 << e))
     {
       /* the half step from the domain boundary (as in rteTransportUpdate) */
-      float h = rteHalfStepOpacity(alpha);
-      q = alpha > 0.0f ? q * (h / alpha) : 0.0f;
-      a = h;
+      a = rteHalfStepOpacity(alpha);
     }
     ab += beam * a * (incoming[e] - albedo * inScattered[e]);
-    sp += beam * q;
+    sp += rteSourceBeamPower(sigmaT, stepLength[plane], cellVolume, (inflowMask >> e) & 1) *
+      source[e];
     if (outsideMask & (1 << e))
     {
       es += beam * outgoing[e];

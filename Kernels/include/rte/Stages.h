@@ -50,6 +50,19 @@ Status RunInitialApproximation(Backend& backend, const Problem& problem,
                                InitialApproximationResult& result,
                                const ProgressFunction& progress = ProgressFunction());
 
+// The direct light's collisions per stored point (rte/Collided.h), summed over the lights.
+std::vector<double> CollidedPowerAllLights(const Problem& problem,
+                                           const std::vector<float>& opticalDepth);
+// The volumetric source Q from the direct light's collisions: each point's cell scatters
+// albedo x its collided power (rte/Collided.h) of every light, shared among the 12 directions by
+// the phase function from that light's direction (1/12 each when isotropic); Q_e is set so that
+// the update injects exactly that share into direction e (rteSourceBeamPower, half steps at the
+// boundary included). RunInitialApproximation calls it: the source hands exactly the scattered
+// part of the direct light's collisions to the media term, near the light, in thick cells, and
+// for a light on a lattice point, a cell corner, the boundary or outside.
+void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opticalDepth,
+                           RadianceField& source);
+
 // ----------------------------------------------------------------- FCCIteration
 struct IterationOptions
 {
