@@ -143,12 +143,15 @@ CollidedResult CollidedPower(const Problem& problem, const std::vector<float>& o
   out.power.assign(n, 0.0);
   // the light's own cell
   {
-    int c[3];
+    int c[3] = { 0, 0, 0 };
     bool inside = true;
     for (int a = 0; a < 3; ++a)
     {
-      c[a] = static_cast<int>(std::floor(L[a] / s[a] + 0.5)) - (a == 2 ? kOffset : 0);
-      inside = inside && c[a] >= 0 && c[a] < dims[a];
+      // in double first: a light far outside would overflow the int
+      const double t = std::floor(L[a] / s[a] + 0.5) - (a == 2 ? kOffset : 0);
+      inside = inside && t >= 0.0 && t < dims[a];
+      if (inside)
+        c[a] = static_cast<int>(t);
     }
     if (inside)
     {
