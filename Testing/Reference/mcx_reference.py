@@ -111,14 +111,16 @@ def media_table(sigma, albedo, g):
     return labels, prop
 
 
-def run_once(pmcxcl, labels, prop, light, photons, seed, tend, minenergy, quiet=True, offset=0.5):
-    """One MCX run; returns (fluence (nz, ny, nx) float64, absorbed fraction, stat)."""
-    cfg = {
+def mcx_config(labels, prop, srcpos, photons, seed, tend, minenergy):
+    """The MCX input for labels (nz, ny, nx), an isotropic source at MCX position srcpos
+    (issrcfrom0 = 1), one continuous-wave time gate [0, tend], no reflection, normalised
+    fluence (see the module's docstring)."""
+    return {
         "nphoton": int(photons),
         "vol": np.ascontiguousarray(np.transpose(labels, (2, 1, 0))),  # vol[x, y, z]
         "prop": prop,
         "srctype": "isotropic",
-        "srcpos": [float(c) + offset for c in light],  # voxel centres at integers -> MCX corners
+        "srcpos": [float(c) for c in srcpos],
         "srcdir": [0.0, 0.0, 1.0],
         "issrcfrom0": 1,
         "unitinmm": 1.0,
@@ -131,6 +133,12 @@ def run_once(pmcxcl, labels, prop, light, photons, seed, tend, minenergy, quiet=
         "minenergy": float(minenergy),
         "seed": int(seed),
     }
+
+
+def run_once(pmcxcl, labels, prop, light, photons, seed, tend, minenergy, quiet=True, offset=0.5):
+    """One MCX run; returns (fluence (nz, ny, nx) float64, absorbed fraction, stat)."""
+    # voxel centres at integers -> MCX corners: + offset
+    cfg = mcx_config(labels, prop, [c + offset for c in light], photons, seed, tend, minenergy)
     with quiet_fd(quiet):
         res = pmcxcl.run(cfg)
     flu = np.asarray(res["flux"], dtype=np.float64)

@@ -33,6 +33,8 @@ import time
 
 import numpy as np
 
+import mcx_reference
+
 N = 64
 
 
@@ -119,24 +121,8 @@ def _mcx_cfg(name, photons, seed, tend):
         void = len(prop)
         prop.append([0.0, 0.0, 1.0, 1.0])
         labels = np.concatenate([np.full((N, N, pad), void, np.uint8), labels], axis=2)
-    cfg = {
-        "nphoton": int(photons),
-        "vol": np.ascontiguousarray(np.transpose(labels, (2, 1, 0))),  # vol[x, y, z]
-        "prop": prop,
-        "srctype": "isotropic",
-        "srcpos": [light[0] + 0.5 + pad, light[1] + 0.5, light[2] + 0.5],
-        "srcdir": [0.0, 0.0, 1.0],
-        "issrcfrom0": 1,
-        "unitinmm": 1.0,
-        "tstart": 0.0,
-        "tend": float(tend),
-        "tstep": float(tend),
-        "isreflect": 0,
-        "isnormalized": 1,
-        "outputtype": "fluence",
-        "minenergy": 1e-4,
-        "seed": int(seed),
-    }
+    srcpos = [light[0] + 0.5 + pad, light[1] + 0.5, light[2] + 0.5]
+    cfg = mcx_reference.mcx_config(labels, prop, srcpos, photons, seed, tend, minenergy=1e-4)
     return cfg, pad
 
 
