@@ -28,6 +28,7 @@ const char* const kOpticalDepth = "OpticalDepth";
 const char* const kSource = "Source";
 const char* const kMediaRadiance = "MediaRadiance";
 const char* const kMediaFluence = "MediaFluence";
+const char* const kDiffusionFluence = "DiffusionFluence";
 const char* const kTotalFluence = "TotalFluence";
 const char* const kLightPositions = "LightPositions";
 const char* const kLightPowers = "LightPowers";

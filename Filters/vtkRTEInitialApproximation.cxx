@@ -492,6 +492,8 @@ int vtkRTEInitialApproximation::RequestData(
   rte::InitialApproximationOptions options;
   options.rayMarchStep = this->Accuracy == 0 ? this->RayMarchStep : preset.rayMarchStep;
   options.diffusionGuess = this->DiffusionGuess && effects.diffusionGuess;
+  options.guess = static_cast<rte::MediaGuess>(this->MediaGuess);
+  options.bootstrap = this->Bootstrap && effects.iterate;
   rte::InitialApproximationResult result;
   if (ok)
   {
@@ -506,12 +508,29 @@ int vtkRTEInitialApproximation::RequestData(
     output->Initialize();
     return 0;
   }
+  if (slab.parallel.distributed)
+  {
+    // the diffusion guess gathers the medium from every rank (rte::ApplyMediaGuess)
+    rte::Status st = rte::ApplyMediaGuess(problem, options, result, &comm);
+    ok = st.Ok();
+    message = st.message;
+    if (!rtevtk::AgreeAll(slab.parallel, ok))
+    {
+      vtkErrorMacro(<< rtevtk::FailureMessage(ok, message));
+      output->Initialize();
+      return 0;
+    }
+  }
 
   if (!effects.iterate)
   {
     // no media term for these effects: no source, no guess
     result.source.Resize(problem.StoredPoints());
     result.mediaRadiance.Resize(problem.StoredPoints());
+  }
+  if (!result.guessNote.empty() && slab.parallel.rank == 0)
+  {
+    vtkWarningMacro(<< "MediaGuess Diffusion: " << result.guessNote);
   }
 
   // 4. outputs on the stored layers (owned and ghosts)
@@ -543,6 +562,11 @@ int vtkRTEInitialApproximation::RequestData(
     total[p] = media[p] + result.directFluence[p];
   }
   rtevtk::AddArray(attr, rtevtk::kMediaFluence, media.data(), n, 1, scale);
+  attr->RemoveArray(rtevtk::kDiffusionFluence);
+  if (result.guessUsed == rte::MediaGuess::Diffusion && result.diffusionFluence.size() == n)
+  {
+    rtevtk::AddArray(attr, rtevtk::kDiffusionFluence, result.diffusionFluence.data(), n, 1, scale);
+  }
   rtevtk::AddArray(attr, rtevtk::kTotalFluence, total.data(), n, 1, scale);
   attr->SetActiveScalars(rtevtk::kTotalFluence);
   if (slab.parallel.distributed)
@@ -562,6 +586,11 @@ int vtkRTEInitialApproximation::RequestData(
   rtevtk::SetFieldValue(fd, "AccuracyMaxIterations", preset.maxIterations);
   rtevtk::SetFieldValue(fd, "GridRefinement", refinement);
   rtevtk::SetFieldValue(fd, "RayMarchStep", options.rayMarchStep);
+  rtevtk::SetFieldString(fd, "MediaGuess", effects.iterate && options.diffusionGuess
+                           ? rte::MediaGuessName(result.guessUsed) : "None");
+  rtevtk::SetFieldValue(fd, "Bootstrapped", result.bootstrapped ? 1 : 0);
+  rtevtk::SetFieldValue(fd, "DiffusionIterations", result.diffusionIterations);
+  rtevtk::SetFieldValue(fd, "DiffusionSeconds", result.diffusionSeconds);
   rtevtk::SetFieldString(fd, "Effects", rte::EffectsName(effects.chosen));
   rtevtk::SetFieldString(fd, "EffectsRequested", rte::EffectsName(effects.requested));
   rtevtk::SetFieldString(fd, "EffectsReport", effects.Report());
@@ -581,8 +610,15 @@ int vtkRTEInitialApproximation::RequestData(
   }
   if (slab.parallel.rank == 0)
   {
+    std::string guess;
+    if (result.guessUsed == rte::MediaGuess::Diffusion)
+    {
+      guess = " Media guess: diffusion solve (" + std::to_string(result.diffusionIterations) +
+        " conjugate-gradient iterations, " + std::to_string(result.diffusionSeconds) + " s)" +
+        (result.bootstrapped ? ", iteration bootstrapped from it." : ".");
+    }
     vtkOutputWindow::GetInstance()->DisplayText(
-      ("RTEInitialApproximation: " + effects.Report() + "\n").c_str());
+      ("RTEInitialApproximation: " + effects.Report() + guess + "\n").c_str());
   }
   this->UpdateProgress(1.0);
   return 1;
@@ -600,5 +636,6 @@ void vtkRTEInitialApproximation::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "AdditionalLights: " << this->GetNumberOfAdditionalLights() << "\n";
   os << indent << "RayMarchStep: " << this->RayMarchStep << "\n";
   os << indent << "DiffusionGuess: " << this->DiffusionGuess << "\n";
+  os << indent << "MediaGuess: " << this->MediaGuess << " Bootstrap: " << this->Bootstrap << "\n";
   os << indent << "Backend: " << this->Backend << "\n";
 }

@@ -85,6 +85,23 @@ public:
   ///@}
 
   ///@{
+  /// How the media term is guessed (rte::MediaGuess): 0 Analytic (the paper's eqs. 8-9,
+  /// infinite-medium diffusion with the local properties), 1 Diffusion (default: a numerical
+  /// diffusion solve on the grid from the exact collided source, rte/Diffusion.h; single-rank
+  /// runs, distributed runs fall back to Analytic with a warning).
+  vtkSetClampMacro(MediaGuess, int, 0, 1);
+  vtkGetMacro(MediaGuess, int);
+  ///@}
+
+  ///@{
+  /// Bootstrap the FCC iteration from the diffusion solve (rte/Diffusion.h): the source carries
+  /// the iteration's error on the diffusion solution. Default off (measured less accurate than
+  /// the diffusion solve alone with the current update, docs/Accuracy.md).
+  vtkSetMacro(Bootstrap, bool);
+  vtkGetMacro(Bootstrap, bool);
+  ///@}
+
+  ///@{
   /// Accuracy preset: 0 Custom (default: GridRefinement, RayMarchStep and the iteration's own
   /// properties as set), 1 Draft, 2 Balanced, 3 Reference (rte/Accuracy.h): grid refinement and
   /// ray-march step here, tolerance and iteration limit for a downstream FCCIteration whose
@@ -140,6 +157,8 @@ protected:
   std::vector<double> AdditionalLights;
   double RayMarchStep = 0.5;
   bool DiffusionGuess = true;
+  int MediaGuess = 1;
+  bool Bootstrap = false;
   int Effects = 0;
   int Accuracy = 0;
   double GridRefinement = 1.0;

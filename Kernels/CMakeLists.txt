@@ -20,6 +20,7 @@ add_library(rteKernels STATIC
   src/Problem.cpp
   src/Stages.cpp
   src/Collided.cpp
+  src/Diffusion.cpp
   src/Scenes.cpp
   src/Pipeline.cpp
   src/Slabs.cpp

@@ -187,6 +187,17 @@
         <BooleanDomain name="bool" />
         <Documentation>Start the media term from the diffusion-theory guess (on) or from zero (off). The guess saves iterations; the converged answer is the same.</Documentation>
       </IntVectorProperty>
+      <IntVectorProperty name="MediaGuess" command="SetMediaGuess" number_of_elements="1" default_values="1">
+        <EnumerationDomain name="enum">
+          <Entry value="0" text="Analytic" />
+          <Entry value="1" text="Diffusion solve" />
+        </EnumerationDomain>
+        <Documentation>How the media term is guessed. Diffusion solve (default): a numerical diffusion solve on the grid (finite volumes, harmonic-mean diffusion coefficient 1/(3 sigma_t (1 - albedo g)), Marshak vacuum boundary, conjugate gradients) fed with the exact collided source; its fluence is output as DiffusionFluence. Against MCX on the reference scenes it is the more accurate answer in optically thick, highly scattering and forward-scattering media (tissue at g 0.9: 8.6 % L2 where the converged iteration is at 92 %), and less accurate at albedo 0.5 (docs/Accuracy.md): run FCCIteration with NumberOfIterations 0 to keep it as the media term. Analytic: the paper's eqs. 8-9 (infinite-medium diffusion with the local properties). Distributed runs use Analytic (the solve needs the whole grid) and say so. Iterating to convergence gives the same answer from either guess.</Documentation>
+      </IntVectorProperty>
+      <IntVectorProperty name="Bootstrap" command="SetBootstrap" number_of_elements="1" default_values="0" panel_visibility="advanced">
+        <BooleanDomain name="bool" />
+        <Documentation>Bootstrap the FCC iteration from the diffusion solve: the source carries the difference between the exact in-scattering of the diffusion solution along each lattice step and what the update gathers, so that the iteration converges to diffusion plus a correction whose discretisation error is the update's. Off by default: with the current (midpoint) update the correction's far field decays too slowly and the result is less accurate than the diffusion solve alone on 7 of 9 reference scenes (docs/Accuracy.md).</Documentation>
+      </IntVectorProperty>
       <IntVectorProperty name="Backend" command="SetBackend" number_of_elements="1" default_values="0" panel_visibility="advanced">
         <EnumerationDomain name="enum">
           <Entry value="0" text="Auto" />

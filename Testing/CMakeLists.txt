@@ -28,6 +28,14 @@ add_test(NAME Reference.MCXScenes.CPU COMMAND "${RTE_SYSTEM_PYTHON}"
   "${CMAKE_CURRENT_SOURCE_DIR}/Python/check_mcx_scenes.py" --solver "$<TARGET_FILE:rte_solve>"
   --backend CPU --check --work "${CMAKE_CURRENT_BINARY_DIR}/mcx_scenes_cpu")
 set_tests_properties(Reference.MCXScenes.CPU PROPERTIES LABELS "reference;accuracy" TIMEOUT 900)
+# The same scenes with the media term from the diffusion solve alone (InitialApproximation's
+# guess, no iteration) and with the iteration bootstrapped from it (rte/Diffusion.h).
+foreach (mode diffusion bootstrap)
+  add_test(NAME Reference.MCXScenes.${mode}.CPU COMMAND "${RTE_SYSTEM_PYTHON}"
+    "${CMAKE_CURRENT_SOURCE_DIR}/Python/check_mcx_scenes.py" --solver "$<TARGET_FILE:rte_solve>"
+    --backend CPU --mode ${mode} --check --work "${CMAKE_CURRENT_BINARY_DIR}/mcx_scenes_${mode}_cpu")
+  set_tests_properties(Reference.MCXScenes.${mode}.CPU PROPERTIES LABELS "reference;accuracy" TIMEOUT 900)
+endforeach ()
 set_tests_properties(Reference.VoxelMC Reference.MCX PROPERTIES LABELS "reference" TIMEOUT 900)
 set_tests_properties(Reference.MCX PROPERTIES SKIP_RETURN_CODE 77)
 

@@ -4,6 +4,7 @@
 //   rte_solve --dims NX NY NZ --medium medium.f32 --light X Y Z [--power P] [--spacing H]
 //             [--backend CPU|OpenCL|CUDA] [--iterations N] [--tolerance T]
 //             [--out fluence.f32] [--json result.json]
+//             [--guess analytic|diffusion] [--bootstrap]
 //
 // medium.f32: little-endian float32 [sigma_t][albedo][g], NX*NY*NZ values each, x fastest;
 // point (i, j, k) at (i, j, k) * H (origin 0). The light position is in the same world units.
@@ -27,6 +28,8 @@ int main(int argc, char** argv)
   int dims[3] = { 0, 0, 0 };
   double light[3] = { 0, 0, 0 }, power = 1.0, spacing = 1.0, tolerance = 1e-5;
   int iterations = 2000;
+  bool bootstrap = false;
+  rte::MediaGuess guess = rte::MediaGuess::Diffusion;
   std::string medium, out, json, backendName = "CPU";
   for (int i = 1; i < argc; ++i)
   {
@@ -64,6 +67,19 @@ int main(int argc, char** argv)
       need(1), spacing = std::atof(argv[++i]);
     else if (a == "--iterations")
       need(1), iterations = std::atoi(argv[++i]);
+    else if (a == "--bootstrap")
+      bootstrap = true;
+    else if (a == "--guess")
+    {
+      need(1);
+      const std::string gname = argv[++i];
+      if (gname != "analytic" && gname != "diffusion")
+      {
+        std::fprintf(stderr, "--guess is '%s': it must be analytic or diffusion\n", gname.c_str());
+        return 2;
+      }
+      guess = gname == "analytic" ? rte::MediaGuess::Analytic : rte::MediaGuess::Diffusion;
+    }
     else if (a == "--tolerance")
       need(1), tolerance = std::atof(argv[++i]);
     else
@@ -107,6 +123,8 @@ int main(int argc, char** argv)
   rte::PipelineOptions po;
   po.iteration.maxIterations = iterations;
   po.iteration.tolerance = tolerance;
+  po.initial.bootstrap = bootstrap;
+  po.initial.guess = guess;
   rte::PipelineResult r;
   const auto t0 = std::chrono::steady_clock::now();
   rte::Status st = rte::RunPipeline(*backend, scene, po, r);
@@ -132,6 +150,12 @@ int main(int argc, char** argv)
   }
   const rte::EnergyBalance b =
     rte::ComputeEnergyBalance(r.problem, r.initial.opticalDepth, r.initial.source, r.radiance);
+  if (r.initial.guessUsed == rte::MediaGuess::Diffusion)
+    std::printf("media guess: diffusion solve, %d CG iterations, %.3f s%s\n",
+                r.initial.diffusionIterations, r.initial.diffusionSeconds,
+                r.initial.bootstrapped ? ", bootstrapped" : "");
+  else if (!r.initial.guessNote.empty())
+    std::printf("media guess: %s\n", r.initial.guessNote.c_str());
   std::printf("%s: %d iterations (%s, residual %.2e), initial %.3f s, total %.3f s\n",
               backend->Description().c_str(), r.report.iterations,
               rte::StopReasonName(r.report.reason), r.report.residual, r.initialSeconds, seconds);
@@ -146,7 +170,11 @@ int main(int argc, char** argv)
       << ", \"direct_scattered\": " << b.directScattered << ", \"direct_collided\": "
       << b.directCollided << ", \"media_absorbed\": " << b.mediaAbsorbed
       << ", \"media_absorbed_from_fluence\": " << b.mediaAbsorbedFromFluence
-      << ", \"media_escaped\": " << b.mediaEscaped << "}\n";
+      << ", \"media_escaped\": " << b.mediaEscaped << ", \"guess\": \""
+      << rte::MediaGuessName(r.initial.guessUsed) << "\", \"bootstrapped\": "
+      << (r.initial.bootstrapped ? "true" : "false") << ", \"diffusion_iterations\": "
+      << r.initial.diffusionIterations << ", \"diffusion_seconds\": " << r.initial.diffusionSeconds
+      << "}\n";
   }
   return 0;
 }

@@ -28,6 +28,7 @@ const char* ErrorCodeName(ErrorCode code)
     case ErrorCode::BackendUnavailable: return "BackendUnavailable";
     case ErrorCode::BackendError: return "BackendError";
     case ErrorCode::Aborted: return "Aborted";
+    case ErrorCode::NotConverged: return "NotConverged";
     case ErrorCode::CommunicationError: return "CommunicationError";
   }
   return "Unknown";

@@ -249,6 +249,22 @@ Status PrepareSlabs(const Scene& scene, const SlabRunOptions& opt, std::vector<S
   {
     return st;
   }
+  if (n > 1)
+  {
+    // the diffusion guess needs the whole grid: every slab takes part (rte::ApplyMediaGuess)
+    std::vector<std::unique_ptr<Communicator>> comms = CreateThreadCommunicators(n);
+    OnEverySlab(n, [&](int s) {
+      const Clock::time_point t0 = Clock::now();
+      statuses[s] = ApplyMediaGuess(states[s].problem, opt.pipeline.initial, states[s].initial,
+                                    comms[s].get());
+      result.slabs[s].initialSeconds += Since(t0);
+    });
+    st = FirstFailure(statuses);
+    if (!st)
+    {
+      return st;
+    }
+  }
   const std::size_t total = scene.grid.PointCount();
   result.directFluence.assign(total, 0.0f);
   for (const SlabState& s : states)

@@ -1,6 +1,7 @@
 #include "rte/Stages.h"
 
 #include "rte/Collided.h"
+#include "rte/Diffusion.h"
 #include "rte/Physics.h"
 
 #include "BackendCommon.h"
@@ -8,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace rte
@@ -41,6 +43,18 @@ void MarchFieldLayers(const Problem& problem, int kBegin, int kEnd, std::vector<
     }
   }
 }
+
+// The cells whose collisions scatter into the media term: those of points with medium. (The
+// trilinear medium also reaches into the cells of vacuum points next to it; their collisions are
+// not passed on: there the face fluxes' tau/l interpolation in vacuum is not accurate enough,
+// it puts spurious collisions of either sign into vacuum cells.)
+std::vector<char> ScatteringCells(const Problem& problem)
+{
+  std::vector<char> cells(problem.StoredPoints(), 0);
+  for (std::size_t p = 0; p < cells.size(); ++p)
+    cells[p] = problem.extinction[p] > 0.0f ? 1 : 0;
+  return cells;
+}
 } // namespace
 
 std::vector<double> CollidedPowerAllLights(const Problem& problem,
@@ -57,7 +71,7 @@ std::vector<double> CollidedPowerAllLights(const Problem& problem,
 }
 
 void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opticalDepth,
-                           RadianceField& source)
+                           RadianceField& source, std::vector<double>* scattered)
 {
   const RteLattice& lat = problem.lattice;
   const std::size_t n = problem.StoredPoints();
@@ -68,6 +82,15 @@ void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opt
     collided[l] = CollidedPower(problem, opticalDepth, l).power;
   }
   source.Resize(n);
+  const std::vector<char> scatters = ScatteringCells(problem);
+  if (scattered)
+  {
+    scattered->assign(n, 0.0);
+    for (int l = 0; l < numLights; ++l)
+      for (std::size_t p = 0; p < n; ++p)
+        if (scatters[p])
+          (*scattered)[p] += problem.albedo[p] * collided[l][p];
+  }
   const float volume = lat.sx * lat.sy * lat.sz;
   float stepLength[3];
   rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
@@ -78,7 +101,7 @@ void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opt
         const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
         const float sigmaT = problem.extinction[p];
         const float albedo = problem.albedo[p];
-        if (!(sigmaT > 0.0f) || !(albedo > 0.0f))
+        if (!scatters[p] || !(albedo > 0.0f))
           continue;
         const float g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
         float kappa[5];
@@ -115,13 +138,28 @@ void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opt
             rtePhaseWeightsToward(rteVec3(rel.x / r, rel.y / r, rel.z / r), gamma, lat.sx, lat.sy,
                                   lat.sz, weight);
           }
+          // the shares of the directions that can take a source (a vacuum point's half step
+          // from the boundary injects nothing) carry the whole power
+          float taken = 0.0f;
           for (int d = 0; d < RTE_NUM_DIRS; ++d)
-            if (unit[d] > 0.0f)
-              q[d] += scattered * weight[d] / unit[d];
+            taken += unit[d] > 0.0f ? weight[d] : 0.0f;
+          for (int d = 0; d < RTE_NUM_DIRS; ++d)
+            if (unit[d] > 0.0f && taken > 0.0f)
+              q[d] += scattered * weight[d] / taken / unit[d];
         }
         for (int d = 0; d < RTE_NUM_DIRS; ++d)
           source.data[d * n + p] = static_cast<float>(q[d]);
       }
+}
+
+const char* MediaGuessName(MediaGuess guess)
+{
+  switch (guess)
+  {
+    case MediaGuess::Analytic: return "Analytic";
+    case MediaGuess::Diffusion: return "Diffusion";
+  }
+  return "Unknown";
 }
 
 const char* StopReasonName(StopReason reason)
@@ -177,7 +215,124 @@ Status RunInitialApproximation(Backend& backend, const Problem& problem,
   {
     return st;
   }
-  ComputeCollidedSource(problem, result.opticalDepth, result.source);
+  std::vector<double> scattered;
+  ComputeCollidedSource(problem, result.opticalDepth, result.source, &scattered);
+  result.scatteredPower.assign(scattered.begin(), scattered.end());
+  result.guessUsed = MediaGuess::Analytic;
+  result.bootstrapped = false;
+  result.guessNote.clear();
+  result.diffusionFluence.clear();
+  result.diffusionIterations = 0;
+  result.diffusionSeconds = 0.0;
+  if (StoresWholeGrid(problem))
+    return ApplyMediaGuess(problem, options, result, nullptr);
+  if (options.diffusionGuess && (options.bootstrap || options.guess == MediaGuess::Diffusion))
+    result.guessNote = "the diffusion solve of a slab needs the ranks' communicator (ApplyMediaGuess): "
+                       "the analytic guess (eqs. 8-9) was used";
+  return Status::Success();
+}
+
+Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions& options,
+                       InitialApproximationResult& result, Communicator* communicator)
+{
+  const bool wantDiffusion = options.bootstrap || options.guess == MediaGuess::Diffusion;
+  if (!wantDiffusion || !options.diffusionGuess)
+    return Status::Success();
+  const RteLattice& lat = problem.lattice;
+  const std::size_t n = problem.StoredPoints();
+  if (result.scatteredPower.size() != n)
+    return Status::Error(ErrorCode::InvalidState, "ApplyMediaGuess: the result holds " +
+      std::to_string(result.scatteredPower.size()) + " scattered powers for " + std::to_string(n) +
+      " points (run RunInitialApproximation first)");
+  // every rank of a distributed run takes the collective path (the same decision everywhere)
+  const bool distributed = communicator && communicator->Size() > 1;
+  const bool whole = !distributed && StoresWholeGrid(problem);
+  if (!whole && !distributed)
+  {
+    result.guessNote = "the diffusion solve needs the whole grid (this rank stores " +
+      std::to_string(lat.nz) + " of " + std::to_string(problem.grid.dims[2]) +
+      " layers and has no communicator): the analytic guess (eqs. 8-9) was used";
+    return Status::Success();
+  }
+  DiffusionResult diffusion;
+  Status st = Status::Success();
+  if (whole)
+  {
+    std::vector<double> source(result.scatteredPower.begin(), result.scatteredPower.end());
+    st = SolveDiffusion(problem, source, DiffusionOptions(), diffusion);
+    if (!st)
+      return st;
+  }
+  else
+  {
+    // gather sigma_t, albedo, g and the source of the whole grid on every rank: each rank
+    // fills its owned layers, the sum over ranks is the whole field
+    const std::size_t layer = problem.LayerPoints();
+    const int nzAll = problem.grid.dims[2];
+    const std::size_t all = layer * static_cast<std::size_t>(nzAll);
+    if (4 * all > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+      return Status::Error(ErrorCode::OutOfMemory, "the distributed diffusion solve gathers 4 x " +
+        std::to_string(all) + " values, more than one exchange carries (2^31)");
+    std::vector<double> fields(4 * all, 0.0);
+    for (int k = lat.kBegin; k < lat.kEnd; ++k)
+      for (std::size_t q = 0; q < layer; ++q)
+      {
+        const std::size_t p = static_cast<std::size_t>(k) * layer + q;
+        const std::size_t g = static_cast<std::size_t>(k + lat.kGlobal) * layer + q;
+        fields[g] = problem.extinction[p];
+        fields[all + g] = problem.albedo[p];
+        fields[2 * all + g] = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
+        fields[3 * all + g] = result.scatteredPower[p];
+      }
+    if (!communicator->AllReduceSum(fields.data(), static_cast<int>(fields.size())))
+      return Status::Error(ErrorCode::CommunicationError, "gathering the medium for the diffusion solve failed");
+    Problem global = problem;
+    global.lattice.nz = nzAll;
+    global.lattice.kBegin = 0;
+    global.lattice.kEnd = nzAll;
+    global.lattice.kGlobal = 0;
+    global.extinction.assign(all, 0.0f);
+    global.albedo.assign(all, 0.0f);
+    global.anisotropy.assign(all, 0.0f);
+    global.uniformAnisotropy = false;
+    for (std::size_t g = 0; g < all; ++g)
+    {
+      global.extinction[g] = static_cast<float>(fields[g]);
+      global.albedo[g] = static_cast<float>(fields[all + g]);
+      global.anisotropy[g] = static_cast<float>(fields[2 * all + g]);
+    }
+    std::vector<double> source(fields.begin() + 3 * all, fields.end());
+    fields.clear();
+    fields.shrink_to_fit();
+    DiffusionResult globalResult;
+    st = SolveDiffusion(global, source, DiffusionOptions(), globalResult);
+    if (!st)
+      return st;
+    // this rank's stored layers (owned and ghosts)
+    diffusion = globalResult;
+    diffusion.fluence.assign(n, 0.0f);
+    diffusion.current.assign(3 * n, 0.0f);
+    for (int k = 0; k < lat.nz; ++k)
+      for (std::size_t q = 0; q < layer; ++q)
+      {
+        const std::size_t p = static_cast<std::size_t>(k) * layer + q;
+        const std::size_t g = static_cast<std::size_t>(k + lat.kGlobal) * layer + q;
+        diffusion.fluence[p] = globalResult.fluence[g];
+        for (int c = 0; c < 3; ++c)
+          diffusion.current[3 * p + c] = globalResult.current[3 * g + c];
+      }
+  }
+  DiffusionRadiance(problem, diffusion, result.mediaRadiance);
+  if (options.bootstrap)
+  {
+    AddBootstrapCorrection(problem, result.mediaRadiance, result.source);
+    result.bootstrapped = true;
+  }
+  result.guessUsed = MediaGuess::Diffusion;
+  result.guessNote.clear();
+  result.diffusionIterations = diffusion.iterations;
+  result.diffusionSeconds = diffusion.seconds;
+  result.diffusionFluence = std::move(diffusion.fluence);
   return Status::Success();
 }
 
@@ -414,6 +569,7 @@ EnergyBalance ComputeEnergyBalance(const Problem& problem, const std::vector<flo
   rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
   float incoming[RTE_NUM_DIRS], outgoing[RTE_NUM_DIRS], q[RTE_NUM_DIRS];
   const std::vector<double> collided = CollidedPowerAllLights(problem, opticalDepth);
+  const std::vector<char> scatters = ScatteringCells(problem);
   for (int k = lat.kBegin; k < lat.kEnd; ++k)
   {
     for (int j = 0; j < lat.ny; ++j)
@@ -447,7 +603,10 @@ EnergyBalance ComputeEnergyBalance(const Problem& problem, const std::vector<flo
         b.mediaAbsorbedFromFluence += (1.0 - problem.albedo[p]) * problem.extinction[p] *
           rteMediaFluencePoint(incoming, outgoing) * volume;
         b.mediaEscaped += escaped;
-        b.directScattered += sourcePower;
+        b.sourcePower += sourcePower;
+        // what the source hands to the media term (ScatteringCells)
+        if (scatters[p])
+          b.directScattered += problem.albedo[p] * collided[p];
         // the direct light's collisions in the cell (rte/Collided.h), of which 1 - a absorbed
         b.directAbsorbed += (1.0 - problem.albedo[p]) * collided[p];
         b.directCollided += collided[p];
@@ -462,6 +621,7 @@ EnergyBalance ComputeEnergyBalance(const Problem& problem, const std::vector<flo
   b.emitted *= s;
   b.directAbsorbed *= s;
   b.directScattered *= s;
+  b.sourcePower *= s;
   b.mediaAbsorbed *= s;
   b.mediaEscaped *= s;
   b.directCollided *= s;

@@ -114,7 +114,7 @@ void RunCase(const char* name, const rte::Scene& scene, Expect ex)
     if (ex.homogeneous && eb.directScattered > 0.0)
     {
       const double discrete =
-        std::fabs(eb.directScattered - eb.mediaAbsorbed - eb.mediaEscaped) / eb.directScattered;
+        std::fabs(eb.sourcePower - eb.mediaAbsorbed - eb.mediaEscaped) / eb.sourcePower;
       RTE_CHECK(discrete < 1e-3, "%s: discrete media balance %.3e", name, discrete);
     }
   }

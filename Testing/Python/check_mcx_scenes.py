@@ -33,19 +33,55 @@ sys.path.insert(0, os.path.join(HERE, "..", "Reference"))
 import mcx_scenes  # noqa: E402
 
 TARGETS = {"l2": 0.05, "mean_rel": 0.05, "absorbed": 0.01}
-# scene -> (l2, mean_rel, |absorbed|) regression bounds, set on 2026-12-15 from the CPU
-# backend's run of the exact collided source (docs/accuracy/mcx_scenes.json) at about 1.25x the
-# measured errors, and at the 1 % target for the absorbed power where that is met.
+# How the media term is computed (rte_solve arguments):
+MODES = {
+    # the FCC iteration to convergence from the diffusion solve's guess (the default pipeline)
+    "iterated": [],
+    # the numerical diffusion solve alone (InitialApproximation's guess, no iteration)
+    "diffusion": ["--iterations", "0"],
+    # the FCC iteration bootstrapped from the diffusion solve (rte/Diffusion.h)
+    "bootstrap": ["--bootstrap"],
+    # the FCC iteration from the analytic guess of eqs. 8-9 (the same fixed point as "iterated")
+    "analytic": ["--guess", "analytic"],
+}
+# mode -> scene -> (l2, mean_rel, |absorbed|) regression bounds, set on 2026-12-15 from the CPU
+# backend's runs (docs/accuracy/mcx_scenes_<mode>.json) at about 1.25x the measured errors, and
+# at the 1 % target for the absorbed power where that is met.
 BOUNDS = {
-    "albedo050": (0.38, 0.98, 0.01),
-    "albedo090": (0.18, 1.6, 0.01),
-    "albedo099": (0.21, 0.50, 0.03),
-    "inclusion": (0.44, 1.36, 0.04),
-    "light_outside": (0.22, 0.35, 0.10),
-    "thin_albedo090": (0.27, 0.16, 0.01),
-    "tissue_g09": (1.15, 32.0, 0.29),
-    "two_layers": (0.88, 3.7, 0.06),
-    "void_near_light": (0.47, 1.42, 0.01),
+    "iterated": {
+        "albedo050": (0.38, 0.98, 0.01),
+        "albedo090": (0.18, 1.6, 0.01),
+        "albedo099": (0.21, 0.50, 0.03),
+        "inclusion": (0.44, 1.36, 0.04),
+        "light_outside": (0.22, 0.35, 0.10),
+        "thin_albedo090": (0.27, 0.16, 0.01),
+        "tissue_g09": (1.15, 32.0, 0.29),
+        "two_layers": (0.88, 3.7, 0.06),
+        "void_near_light": (0.47, 1.42, 0.01),
+    },
+}
+BOUNDS["analytic"] = BOUNDS["iterated"]
+BOUNDS["diffusion"] = {
+    "albedo050": (0.52, 0.26, 0.01),
+    "albedo090": (0.20, 0.078, 0.01),
+    "albedo099": (0.03, 0.02, 0.01),
+    "inclusion": (0.023, 0.036, 0.01),
+    "light_outside": (0.18, 0.37, 0.045),
+    "thin_albedo090": (0.17, 0.078, 0.01),
+    "tissue_g09": (0.11, 0.041, 0.01),
+    "two_layers": (0.10, 0.045, 0.01),
+    "void_near_light": (0.17, 0.22, 0.01),
+}
+BOUNDS["bootstrap"] = {
+    "albedo050": (0.49, 1.25, 0.01),
+    "albedo090": (0.24, 0.92, 0.01),
+    "albedo099": (0.12, 0.30, 0.011),
+    "inclusion": (0.33, 0.75, 0.082),
+    "light_outside": (0.076, 0.23, 0.015),
+    "thin_albedo090": (0.28, 0.175, 0.01),
+    "tissue_g09": (0.42, 21.0, 0.01),
+    "two_layers": (0.62, 2.5, 0.022),
+    "void_near_light": (0.48, 1.02, 0.064),
 }
 
 
@@ -118,6 +154,9 @@ def main():
     ap.add_argument("--json", help="write the results here")
     ap.add_argument("--check", action="store_true", help="fail beyond the regression bounds")
     ap.add_argument("--work", default=None)
+    ap.add_argument("--mode", default="iterated", choices=sorted(MODES),
+                    help="how the media term is computed (MODES above)")
+    ap.add_argument("--solver-args", default="", help="more rte_solve arguments")
     ap.add_argument("--markdown", nargs="+", metavar=("LABEL=JSON", "..."),
                     help="print a Markdown table of earlier --json results (no solving)")
     a = ap.parse_args()
@@ -127,15 +166,16 @@ def main():
     work = a.work or tempfile.mkdtemp(prefix="rte_mcx_")
     os.makedirs(work, exist_ok=True)
     results, failures = {}, []
+    print("mode %s (rte_solve %s)" % (a.mode, " ".join(MODES[a.mode] + a.solver_args.split())))
     print("%-16s %6s %8s %9s %10s %6s  (targets: l2 %.0f%%, mean_rel %.0f%%, absorbed %.0f%%)"
           % ("scene", "l2", "mean_rel", "absorbed", "iterations", "s", 100 * TARGETS["l2"],
              100 * TARGETS["mean_rel"], 100 * TARGETS["absorbed"]))
     for name in a.scenes:
-        r = run_scene(name, a.solver, a.backend, work, [])
+        r = run_scene(name, a.solver, a.backend, work, MODES[a.mode] + a.solver_args.split())
         r["targets_met"] = {"l2": r["l2"] <= TARGETS["l2"], "mean_rel": r["mean_rel"] <= TARGETS["mean_rel"],
                             "absorbed": abs(r["absorbed_rel"]) <= TARGETS["absorbed"]}
         results[name] = r
-        bound = BOUNDS.get(name)
+        bound = BOUNDS.get(a.mode, {}).get(name)
         line = "%-16s %5.1f%% %7.1f%% %+8.2f%% %10d %6.1f" % (
             name, 100 * r["l2"], 100 * r["mean_rel"], 100 * r["absorbed_rel"], r["iterations"], r["seconds"])
         if bound:
@@ -147,7 +187,8 @@ def main():
         print(line, flush=True)
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"backend": a.backend, "targets": TARGETS, "bounds": BOUNDS, "scenes": results}, f,
+            json.dump({"backend": a.backend, "mode": a.mode, "solver_args": MODES[a.mode] + a.solver_args.split(),
+                       "targets": TARGETS, "bounds": BOUNDS.get(a.mode, {}), "scenes": results}, f,
                       indent=1)
     if a.check and failures:
         print("beyond the regression bounds: " + ", ".join(failures))

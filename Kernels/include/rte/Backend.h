@@ -28,10 +28,25 @@ const char* BackendKindName(BackendKind kind);
 // Progress in [0, 1] of the current stage. Return false to abort.
 using ProgressFunction = std::function<bool(double)>;
 
+// How InitialApproximation guesses the media term.
+enum class MediaGuess
+{
+  Analytic = 0,  // the paper's eqs. 8-9: infinite-medium diffusion with the local properties
+  Diffusion = 1  // a numerical diffusion solve on the grid from the exact collided source
+                 // (rte/Diffusion.h); needs the whole grid on one rank, else Analytic is used
+};
+const char* MediaGuessName(MediaGuess guess);
+
 struct InitialApproximationOptions
 {
   double rayMarchStep = 0.5; // ray-march step, in units of the smallest spacing
   bool diffusionGuess = true; // false: start the media term from zero
+  MediaGuess guess = MediaGuess::Diffusion;
+  // Bootstrap the FCC iteration from the diffusion solve (rte/Diffusion.h): the source carries
+  // the update's error on the diffusion solution, so that the iteration's discretisation error
+  // falls on the correction only. Implies guess = Diffusion. Off by default: with the midpoint
+  // update it is less accurate than the diffusion solve alone (docs/Accuracy.md).
+  bool bootstrap = false;
 };
 
 // Results per stored lattice point, in solver units.
@@ -41,6 +56,13 @@ struct InitialApproximationResult
   std::vector<float> opticalDepth;  // numLights values per point, interleaved
   RadianceField source;             // Q
   RadianceField mediaRadiance;      // the guess of L_m
+  MediaGuess guessUsed = MediaGuess::Analytic;
+  bool bootstrapped = false;        // the source carries the bootstrap correction
+  std::string guessNote;            // why the diffusion solve was not used, when it was asked for
+  int diffusionIterations = 0;      // conjugate-gradient iterations of the diffusion solve
+  double diffusionSeconds = 0.0;
+  std::vector<float> diffusionFluence; // phi of the diffusion solve per stored point
+  std::vector<float> scatteredPower;   // albedo x the collided power per stored point (its source)
 };
 
 // How the in-scattering along a step is evaluated (rteTransportUpdate in Physics.h).

@@ -117,6 +117,13 @@ struct Problem
   double FluenceScale() const { return powerScale / (lengthScale * lengthScale); }
 };
 
+// Whether `problem` stores and owns the whole grid (one rank), not a slab of it.
+inline bool StoresWholeGrid(const Problem& problem)
+{
+  const RteLattice& l = problem.lattice;
+  return l.kGlobal == 0 && l.kBegin == 0 && l.kEnd == l.nz && l.nz == problem.grid.dims[2];
+}
+
 // The largest optical thickness of one grid step (sigma_t times the smallest spacing) over the
 // stored points. Above about 2 the discretisation no longer conserves energy well (measured:
 // up to 40% excess in the media term, 17% in the direct deposit; Kernels/tests/

@@ -50,6 +50,16 @@ Status RunInitialApproximation(Backend& backend, const Problem& problem,
                                InitialApproximationResult& result,
                                const ProgressFunction& progress = ProgressFunction());
 
+// The media guess of `options.guess` (and the bootstrap) from the result of the direct term:
+// the numerical diffusion solve (rte/Diffusion.h) replaces the analytic guess. Called by
+// RunInitialApproximation when `problem` stores the whole grid. A distributed run (a slab per
+// rank) calls it after RunInitialApproximation has succeeded on every rank, on every rank,
+// with the ranks' communicator: the medium and the source are gathered on every rank (8 bytes
+// per grid point and field) and the solve is repeated there, so every rank gets the same
+// solution. Without a communicator a slab keeps the analytic guess and guessNote says why.
+Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions& options,
+                       InitialApproximationResult& result, Communicator* communicator = nullptr);
+
 // The direct light's collisions per stored point (rte/Collided.h), summed over the lights.
 std::vector<double> CollidedPowerAllLights(const Problem& problem,
                                            const std::vector<float>& opticalDepth);
@@ -60,8 +70,10 @@ std::vector<double> CollidedPowerAllLights(const Problem& problem,
 // boundary included). RunInitialApproximation calls it: the source hands exactly the scattered
 // part of the direct light's collisions to the media term, near the light, in thick cells, and
 // for a light on a lattice point, a cell corner, the boundary or outside.
+// `scattered`, when given, receives albedo x the collided power per stored point (the source of
+// the diffusion solve, rte/Diffusion.h).
 void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opticalDepth,
-                           RadianceField& source);
+                           RadianceField& source, std::vector<double>* scattered = nullptr);
 
 // ----------------------------------------------------------------- FCCIteration
 struct IterationOptions
@@ -123,7 +135,9 @@ struct EnergyBalance
 {
   double emitted = 0.0;         // sum of light powers (world units)
   double directAbsorbed = 0.0;  // sigma_a phi_cell V of the direct light over the owned points
-  double directScattered = 0.0; // the power of the source Q (what the media term carries)
+  double directScattered = 0.0; // albedo x the direct light's collisions (what the media term carries)
+  double sourcePower = 0.0;     // the power the source Q injects per sweep (rteSourceBeamPower);
+                                // equals directScattered unless bootstrapped (rte/Diffusion.h)
   double mediaAbsorbed = 0.0;   // discrete absorption of the media term (rteMediaBalancePoint)
   double mediaEscaped = 0.0;    // media radiance leaving through the boundary
   double directCollided = 0.0;  // sigma_t phi_cell V: what the direct light loses in the medium

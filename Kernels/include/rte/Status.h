@@ -23,6 +23,7 @@ enum class ErrorCode
   BackendUnavailable, // the requested backend cannot run here
   BackendError,       // a backend call failed (message has the detail)
   Aborted,            // the user aborted through the progress callback
+  NotConverged,       // a linear solve did not reach its tolerance (message has the residual)
   CommunicationError  // another rank failed, or an exchange did
 };
 

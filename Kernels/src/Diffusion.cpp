@@ -1,0 +1,386 @@
+// The diffusion solve on the voxel grid and the bootstrap of the FCC iteration (rte/Diffusion.h).
+#include "rte/Diffusion.h"
+
+#include "cpu/ThreadPool.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+#include <thread>
+
+namespace rte
+{
+namespace
+{
+
+int Threads(int requested)
+{
+  if (requested > 0)
+    return requested;
+  if (const char* env = std::getenv("RTE_NUM_THREADS"))
+  {
+    const int n = std::atoi(env);
+    if (n > 0)
+      return n;
+  }
+  const unsigned hw = std::thread::hardware_concurrency();
+  return hw > 0 ? static_cast<int>(hw) : 1;
+}
+
+// The 7-point operator A phi = sum_faces G (phi_p - phi_q) + (sum_boundary G_b + sigma_a V) phi_p:
+// G[a][p] is the conductance of the face between p and p + e_a (0 on the last layer along a),
+// diag[p] everything on phi_p.
+struct Operator
+{
+  int nx = 0, ny = 0, nz = 0;
+  std::vector<float> G[3];
+  std::vector<double> diag;
+
+  void Apply(ThreadPool& pool, const std::vector<double>& x, std::vector<double>& y) const
+  {
+    const std::size_t rows = static_cast<std::size_t>(ny) * nz;
+    const std::size_t sx = 1, sy = static_cast<std::size_t>(nx), sz = sy * ny;
+    pool.ParallelFor(rows, 16, [&](std::size_t r0, std::size_t r1, int) {
+      for (std::size_t r = r0; r < r1; ++r)
+      {
+        const int j = static_cast<int>(r % ny), k = static_cast<int>(r / ny);
+        const std::size_t base = r * nx;
+        for (int i = 0; i < nx; ++i)
+        {
+          const std::size_t p = base + i;
+          double v = diag[p] * x[p];
+          if (i + 1 < nx) v -= G[0][p] * x[p + sx];
+          if (i > 0) v -= G[0][p - sx] * x[p - sx];
+          if (j + 1 < ny) v -= G[1][p] * x[p + sy];
+          if (j > 0) v -= G[1][p - sy] * x[p - sy];
+          if (k + 1 < nz) v -= G[2][p] * x[p + sz];
+          if (k > 0) v -= G[2][p - sz] * x[p - sz];
+          y[p] = v;
+        }
+      }
+    });
+  }
+};
+
+// Deterministic parallel dot product: fixed chunks, summed in chunk order.
+double Dot(ThreadPool& pool, const std::vector<double>& a, const std::vector<double>& b)
+{
+  const std::size_t n = a.size(), grain = 65536;
+  const std::size_t chunks = (n + grain - 1) / grain;
+  std::vector<double> part(chunks, 0.0);
+  pool.ParallelFor(n, grain, [&](std::size_t b0, std::size_t b1, int) {
+    double s = 0.0;
+    for (std::size_t p = b0; p < b1; ++p)
+      s += a[p] * b[p];
+    part[b0 / grain] = s;
+  });
+  double s = 0.0;
+  for (double v : part)
+    s += v;
+  return s;
+}
+
+double DiffusionCoefficient(const Problem& problem, std::size_t p, double minTransport)
+{
+  const double g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
+  const double sigmaTr = std::max(problem.extinction[p] * (1.0 - problem.albedo[p] * g), minTransport);
+  return 1.0 / (3.0 * sigmaTr);
+}
+
+} // namespace
+
+void StepWeightMoments(double tau, double* m0, double* m1, double* m2)
+{
+  if (tau < 1e-3)
+  {
+    *m0 = tau * (1.0 - tau * (0.5 - tau / 6.0));
+    *m1 = tau * (0.5 - tau * (1.0 / 3.0 - tau * (1.0 / 8.0 - tau / 30.0)));
+    *m2 = tau * (1.0 / 3.0 - tau * (0.25 - tau * (0.1 - tau / 36.0)));
+    return;
+  }
+  const double e = std::exp(-tau);
+  *m0 = 1.0 - e;
+  *m1 = (1.0 - e * (1.0 + tau)) / tau;
+  *m2 = (2.0 - e * (tau * tau + 2.0 * tau + 2.0)) / (tau * tau);
+}
+
+Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSource,
+                      const DiffusionOptions& options, DiffusionResult& result,
+                      const ProgressFunction& progress)
+{
+  const auto t0 = std::chrono::steady_clock::now();
+  result = DiffusionResult();
+  const RteLattice& lat = problem.lattice;
+  const std::size_t n = problem.StoredPoints();
+  if (!StoresWholeGrid(problem))
+  {
+    return Status::Error(ErrorCode::InvalidState,
+      "the diffusion solve needs the whole grid on one rank (stored layers " + std::to_string(lat.nz) +
+      " of " + std::to_string(problem.grid.dims[2]) + ")");
+  }
+  if (cellSource.size() != n)
+  {
+    return Status::Error(ErrorCode::InvalidState, "diffusion source has " +
+      std::to_string(cellSource.size()) + " values for " + std::to_string(n) + " points");
+  }
+  if (!(options.tolerance > 0.0) || !(options.minTransportExtinction > 0.0))
+  {
+    std::ostringstream s;
+    s << "diffusion tolerance " << options.tolerance << " and minimum transport extinction "
+      << options.minTransportExtinction << " must both be > 0";
+    return Status::Error(ErrorCode::InvalidProperty, s.str());
+  }
+  ThreadPool pool(Threads(options.threads));
+  const int dims[3] = { lat.nx, lat.ny, lat.nz };
+  const double h[3] = { lat.sx, lat.sy, lat.sz };
+  const double area[3] = { h[1] * h[2], h[0] * h[2], h[0] * h[1] };
+  const double volume = h[0] * h[1] * h[2];
+  const std::size_t stride[3] = { 1, static_cast<std::size_t>(lat.nx),
+                                  static_cast<std::size_t>(lat.nx) * lat.ny };
+  Operator A;
+  A.nx = lat.nx;
+  A.ny = lat.ny;
+  A.nz = lat.nz;
+  std::vector<double> D(n);
+  for (std::size_t p = 0; p < n; ++p)
+    D[p] = DiffusionCoefficient(problem, p, options.minTransportExtinction);
+  A.diag.assign(n, 0.0);
+  for (int a = 0; a < 3; ++a)
+    A.G[a].assign(n, 0.0f);
+  for (int k = 0; k < lat.nz; ++k)
+    for (int j = 0; j < lat.ny; ++j)
+      for (int i = 0; i < lat.nx; ++i)
+      {
+        const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+        const int c[3] = { i, j, k };
+        const double sigmaA = problem.extinction[p] * (1.0 - problem.albedo[p]);
+        A.diag[p] += sigmaA * volume;
+        for (int a = 0; a < 3; ++a)
+        {
+          // Marshak vacuum faces: J = phi_c 2D / (h + 4D) per unit area
+          const double boundary = area[a] * 2.0 * D[p] / (h[a] + 4.0 * D[p]);
+          if (c[a] == 0)
+            A.diag[p] += boundary;
+          if (c[a] == dims[a] - 1)
+            A.diag[p] += boundary;
+          else
+          {
+            const std::size_t q = p + stride[a];
+            // harmonic mean of D over the two half cells
+            const double G = area[a] * 2.0 * D[p] * D[q] / (h[a] * (D[p] + D[q]));
+            A.G[a][p] = static_cast<float>(G);
+            A.diag[p] += G;
+            A.diag[q] += G;
+          }
+        }
+      }
+  // Preconditioned conjugate gradients (Jacobi)
+  std::vector<double> x(n, 0.0), r(cellSource), z(n), d(n), Ad(n);
+  const double bNorm = std::sqrt(Dot(pool, r, r));
+  result.fluence.assign(n, 0.0f);
+  result.current.assign(3 * n, 0.0f);
+  if (!(bNorm > 0.0))
+  {
+    result.converged = true;
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return Status::Success();
+  }
+  const int maxIt = options.maxIterations > 0 ? options.maxIterations
+                                              : 20 * (lat.nx + lat.ny + lat.nz);
+  for (std::size_t p = 0; p < n; ++p)
+    d[p] = z[p] = r[p] / A.diag[p];
+  double rz = Dot(pool, r, z);
+  double rel = 1.0;
+  int it = 0;
+  for (; it < maxIt; ++it)
+  {
+    A.Apply(pool, d, Ad);
+    const double alpha = rz / Dot(pool, d, Ad);
+    pool.ParallelFor(n, 65536, [&](std::size_t b0, std::size_t b1, int) {
+      for (std::size_t p = b0; p < b1; ++p)
+      {
+        x[p] += alpha * d[p];
+        r[p] -= alpha * Ad[p];
+        z[p] = r[p] / A.diag[p];
+      }
+    });
+    rel = std::sqrt(Dot(pool, r, r)) / bNorm;
+    if (rel <= options.tolerance)
+    {
+      ++it;
+      break;
+    }
+    const double rzNew = Dot(pool, r, z);
+    const double beta = rzNew / rz;
+    rz = rzNew;
+    pool.ParallelFor(n, 65536, [&](std::size_t b0, std::size_t b1, int) {
+      for (std::size_t p = b0; p < b1; ++p)
+        d[p] = z[p] + beta * d[p];
+    });
+    if (progress && (it % 32) == 0 && !progress(std::min(1.0, std::log(rel) / std::log(options.tolerance))))
+      return Status::Error(ErrorCode::Aborted, "diffusion solve aborted");
+  }
+  result.iterations = it;
+  result.residual = rel;
+  result.converged = rel <= options.tolerance;
+  if (!result.converged)
+  {
+    std::ostringstream s;
+    s << "the diffusion solve did not converge: relative residual " << rel << " after " << it
+      << " conjugate-gradient iterations (tolerance " << options.tolerance << ")";
+    return Status::Error(ErrorCode::NotConverged, s.str());
+  }
+  // phi (solver units: the source is a power per cell, phi a power per area) and E = -D grad phi
+  // from the face currents (the mean of the two faces along each axis, the Marshak current on
+  // the domain's faces)
+  for (std::size_t p = 0; p < n; ++p)
+    result.fluence[p] = static_cast<float>(x[p]);
+  for (int k = 0; k < lat.nz; ++k)
+    for (int j = 0; j < lat.ny; ++j)
+      for (int i = 0; i < lat.nx; ++i)
+      {
+        const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+        const int c[3] = { i, j, k };
+        for (int a = 0; a < 3; ++a)
+        {
+          const double boundary = 2.0 * D[p] / (h[a] + 4.0 * D[p]) * x[p];
+          const double lower = c[a] > 0
+            ? A.G[a][p - stride[a]] * (x[p - stride[a]] - x[p]) / area[a] : -boundary;
+          const double upper = c[a] + 1 < dims[a]
+            ? A.G[a][p] * (x[p] - x[p + stride[a]]) / area[a] : boundary;
+          result.current[3 * p + a] = static_cast<float>(0.5 * (lower + upper));
+        }
+      }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return Status::Success();
+}
+
+void DiffusionRadiance(const Problem& problem, const DiffusionResult& diffusion,
+                       RadianceField& radiance)
+{
+  const RteLattice& lat = problem.lattice;
+  const std::size_t n = problem.StoredPoints();
+  radiance.Resize(n);
+  RteVec3 omega[RTE_NUM_DIRS];
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
+  {
+    float len;
+    omega[d] = rteDirectionVector(d, lat.sx, lat.sy, lat.sz, &len);
+  }
+  const double iso = 1.0 / (4.0 * M_PI), vec = 3.0 / (4.0 * M_PI);
+  for (std::size_t p = 0; p < n; ++p)
+  {
+    const float* E = &diffusion.current[3 * p];
+    const double phi = std::max(0.0, static_cast<double>(diffusion.fluence[p]));
+    double proj[RTE_NUM_DIRS], most = 0.0;
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    {
+      proj[d] = omega[d].x * E[0] + omega[d].y * E[1] + omega[d].z * E[2];
+      most = std::max(most, -vec * proj[d]);
+    }
+    // realizability: where the current exceeds what a non-negative radiance on the 12
+    // directions can carry (steep gradients by the light, at the vacuum boundary), scale the
+    // vector part down to it; the fluence (its integral) is unchanged
+    const double limit = most > iso * phi ? iso * phi / most : 1.0;
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+      radiance.data[d * n + p] = static_cast<float>(std::max(0.0, iso * phi + limit * vec * proj[d]));
+  }
+}
+
+double AddBootstrapCorrection(const Problem& problem, const RadianceField& LD,
+                              RadianceField& source)
+{
+  const RteLattice& lat = problem.lattice;
+  const std::size_t n = problem.StoredPoints();
+  float stepLength[3];
+  rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
+  auto inside = [&](int i, int j, int k) {
+    return i >= 0 && i < lat.nx && j >= 0 && j < lat.ny && k >= 0 && k < lat.nz;
+  };
+  auto index = [&](int i, int j, int k) {
+    return (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+  };
+  double maxQ = 0.0;
+  for (float v : source.data)
+    maxQ = std::max(maxQ, static_cast<double>(std::fabs(v)));
+  std::vector<float> correction(source.data.size(), 0.0f);
+  double maxC = 0.0;
+  for (int k = lat.kBegin; k < lat.kEnd; ++k)
+    for (int j = 0; j < lat.ny; ++j)
+      for (int i = 0; i < lat.nx; ++i)
+      {
+        const std::size_t p = index(i, j, k);
+        const float sigmaT = problem.extinction[p];
+        const float albedo = problem.albedo[p];
+        if (!(sigmaT > 0.0f) || !(albedo > 0.0f))
+          continue;
+        const float g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
+        float kappa[5];
+        rtePhaseKernel(problem.phaseTable.data(), g, kappa);
+        // what the update gathers from L_D: the in-scattering of the midpoint radiance
+        float here[RTE_NUM_DIRS], mid[RTE_NUM_DIRS], gathered[RTE_NUM_DIRS], atPoint[RTE_NUM_DIRS];
+        const int inflow = rteGatherIncoming(LD.data.data(), lat, i, j, k, mid);
+        for (int d = 0; d < RTE_NUM_DIRS; ++d)
+        {
+          here[d] = LD.data[d * n + p];
+          mid[d] = 0.5f * (mid[d] + here[d]);
+        }
+        rteInScatter(kappa, mid, gathered);
+        rteInScatter(kappa, here, atPoint);
+        for (int e = 0; e < RTE_NUM_DIRS; ++e)
+        {
+          if ((inflow >> e) & 1)
+            continue; // the half step from the vacuum: no correction
+          int ox, oy, oz;
+          rteDirectionOffset(e, &ox, &oy, &oz);
+          const int ui = i - ox, uj = j - oy, uk = k - oz;
+          if (!inside(ui, uj, uk))
+            continue;
+          // L_D at the upstream point and at the step's midpoint (the centre of the square of
+          // four lattice points the step crosses diagonally: their mean)
+          float up[RTE_NUM_DIRS], centre[RTE_NUM_DIRS], sUp[RTE_NUM_DIRS], sMid[RTE_NUM_DIRS];
+          const std::size_t q = index(ui, uj, uk);
+          // the two corners of the square other than p and q: step along one of its two axes
+          std::size_t a1, a2;
+          if (oz == 0)
+          {
+            a1 = index(i - ox, j, k);
+            a2 = index(i, j - oy, k);
+          }
+          else if (oy == 0)
+          {
+            a1 = index(i - ox, j, k);
+            a2 = index(i, j, k - oz);
+          }
+          else
+          {
+            a1 = index(i, j - oy, k);
+            a2 = index(i, j, k - oz);
+          }
+          for (int d = 0; d < RTE_NUM_DIRS; ++d)
+          {
+            const float* f = LD.Direction(d);
+            up[d] = f[q];
+            centre[d] = 0.25f * (f[p] + f[q] + f[a1] + f[a2]);
+          }
+          rteInScatter(kappa, up, sUp);
+          rteInScatter(kappa, centre, sMid);
+          const double tau = static_cast<double>(sigmaT) * stepLength[rteDirectionPlane(e)];
+          double m0, m1, m2;
+          StepWeightMoments(tau, &m0, &m1, &m2);
+          const double J1 = atPoint[e], Jm = sMid[e], J0 = sUp[e];
+          const double exact = J1 * m0 + (4.0 * Jm - 3.0 * J1 - J0) * m1 + 2.0 * (J1 - 2.0 * Jm + J0) * m2;
+          const double discrete = static_cast<double>(rteOpacity(sigmaT, stepLength[rteDirectionPlane(e)])) * gathered[e];
+          const double c = albedo * (exact - discrete);
+          correction[e * n + p] = static_cast<float>(c);
+          maxC = std::max(maxC, std::fabs(c));
+        }
+      }
+  for (std::size_t v = 0; v < source.data.size(); ++v)
+    source.data[v] += correction[v];
+  return maxQ > 0.0 ? maxC / maxQ : 0.0;
+}
+
+} // namespace rte
