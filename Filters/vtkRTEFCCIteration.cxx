@@ -342,7 +342,19 @@ int vtkRTEFCCIteration::RequestData(
 
   // outputs on the stored layers; the fluence of the ghost layers comes from their owners
   rtevtk::AddRadianceArray(attr, rtevtk::kMediaRadiance, radiance, 0, n, scale);
-  std::vector<float> media = rte::MediaFluence(problem, radiance);
+  // with no iteration the media term is InitialApproximation's guess: the diffusion solve's own
+  // fluence where it has one (rte::OutputMediaFluence)
+  std::vector<float> diffusion;
+  if (vtkDataArray* d = attr->GetArray(rtevtk::kDiffusionFluence))
+  {
+    if (static_cast<std::size_t>(d->GetNumberOfTuples()) == n && d->GetNumberOfComponents() == 1)
+    {
+      diffusion.resize(n);
+      for (std::size_t p = 0; p < n; ++p)
+        diffusion[p] = static_cast<float>(d->GetComponent(static_cast<vtkIdType>(p), 0) / scale);
+    }
+  }
+  std::vector<float> media = rte::OutputMediaFluence(problem, radiance, report.iterations, &diffusion);
   if (slab.parallel.distributed && n > 0)
   {
     const RteLattice& lat = problem.lattice;
@@ -437,8 +449,8 @@ int vtkRTEFCCIteration::RequestData(
   }
   // MediaAbsorbedPower: sigma_a * MediaFluence * V, the physical absorption (never negative);
   // MediaEscapedPower: the discrete outflow through the boundary
-  double sums[4] = { eb.directAbsorbed, eb.directScattered, eb.mediaAbsorbedFromFluence,
-    eb.mediaEscaped };
+  double sums[4] = { eb.directAbsorbed, eb.directScattered,
+    n > 0 ? rte::MediaAbsorbedPower(problem, media) : 0.0, eb.mediaEscaped };
   comm.AllReduceSum(sums, 4);
   double emitted = 0.0;
   for (const rte::PointLight& l : scene.lights)

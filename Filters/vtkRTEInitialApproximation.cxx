@@ -555,7 +555,8 @@ int vtkRTEInitialApproximation::RequestData(
   }
   rtevtk::AddRadianceArray(attr, rtevtk::kSource, result.source, 0, n, scale);
   rtevtk::AddRadianceArray(attr, rtevtk::kMediaRadiance, result.mediaRadiance, 0, n, scale);
-  std::vector<float> media = rte::MediaFluence(problem, result.mediaRadiance);
+  std::vector<float> media =
+    rte::OutputMediaFluence(problem, result.mediaRadiance, 0, &result.diffusionFluence);
   std::vector<float> total(n);
   for (std::size_t p = 0; p < n; ++p)
   {

@@ -134,7 +134,8 @@ int main(int argc, char** argv)
     std::fprintf(stderr, "%s\n", st.message.c_str());
     return 1;
   }
-  const std::vector<float> media = rte::MediaFluence(r.problem, r.radiance);
+  const std::vector<float> media =
+    rte::OutputMediaFluence(r.problem, r.radiance, r.report.iterations, &r.initial.diffusionFluence);
   const double scale = r.problem.FluenceScale();
   std::vector<float> fluence(2 * n);
   for (std::size_t p = 0; p < n; ++p)
@@ -148,8 +149,9 @@ int main(int argc, char** argv)
     o.write(reinterpret_cast<const char*>(fluence.data()),
             static_cast<std::streamsize>(fluence.size() * 4));
   }
-  const rte::EnergyBalance b =
+  rte::EnergyBalance b =
     rte::ComputeEnergyBalance(r.problem, r.initial.opticalDepth, r.initial.source, r.radiance);
+  b.mediaAbsorbedFromFluence = rte::MediaAbsorbedPower(r.problem, media);
   if (r.initial.guessUsed == rte::MediaGuess::Diffusion)
     std::printf("media guess: diffusion solve, %d CG iterations, %.3f s%s\n",
                 r.initial.diffusionIterations, r.initial.diffusionSeconds,

@@ -557,6 +557,27 @@ std::vector<float> MediaFluence(const Problem& problem, const RadianceField& rad
   return out;
 }
 
+std::vector<float> OutputMediaFluence(const Problem& problem, const RadianceField& radiance,
+                                      int iterations, const std::vector<float>* diffusionFluence)
+{
+  if (iterations == 0 && diffusionFluence && diffusionFluence->size() == problem.StoredPoints() &&
+      !diffusionFluence->empty())
+    return *diffusionFluence;
+  return MediaFluence(problem, radiance);
+}
+
+double MediaAbsorbedPower(const Problem& problem, const std::vector<float>& mediaFluence)
+{
+  const RteLattice& lat = problem.lattice;
+  const std::size_t layer = problem.LayerPoints();
+  const double volume = static_cast<double>(lat.sx) * lat.sy * lat.sz;
+  double sum = 0.0;
+  for (std::size_t p = static_cast<std::size_t>(lat.kBegin) * layer;
+       p < static_cast<std::size_t>(lat.kEnd) * layer && p < mediaFluence.size(); ++p)
+    sum += (1.0 - problem.albedo[p]) * problem.extinction[p] * mediaFluence[p] * volume;
+  return sum * problem.powerScale;
+}
+
 EnergyBalance ComputeEnergyBalance(const Problem& problem, const std::vector<float>& opticalDepth,
                                    const RadianceField& source, const RadianceField& radiance,
                                    InScatterQuadrature quadrature)

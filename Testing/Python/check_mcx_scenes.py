@@ -62,15 +62,15 @@ BOUNDS = {
 }
 BOUNDS["analytic"] = BOUNDS["iterated"]
 BOUNDS["diffusion"] = {
-    "albedo050": (0.52, 0.26, 0.01),
-    "albedo090": (0.20, 0.078, 0.01),
-    "albedo099": (0.03, 0.02, 0.01),
-    "inclusion": (0.023, 0.036, 0.01),
-    "light_outside": (0.18, 0.37, 0.045),
-    "thin_albedo090": (0.17, 0.078, 0.01),
-    "tissue_g09": (0.11, 0.041, 0.01),
-    "two_layers": (0.10, 0.045, 0.01),
-    "void_near_light": (0.17, 0.22, 0.01),
+    "albedo050": (0.12, 0.49, 0.01),
+    "albedo090": (0.08, 0.145, 0.01),
+    "albedo099": (0.024, 0.015, 0.01),
+    "inclusion": (0.017, 0.023, 0.01),
+    "light_outside": (0.054, 0.215, 0.124),
+    "thin_albedo090": (0.133, 0.058, 0.01),
+    "tissue_g09": (0.054, 0.082, 0.01),
+    "two_layers": (0.053, 0.073, 0.01),
+    "void_near_light": (0.154, 0.183, 0.01),
 }
 BOUNDS["bootstrap"] = {
     "albedo050": (0.49, 1.25, 0.01),

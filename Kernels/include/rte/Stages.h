@@ -130,6 +130,16 @@ Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceF
 // and outgoing radiance, a second-order estimate at p by the symmetry of the 12 directions).
 std::vector<float> MediaFluence(const Problem& problem, const RadianceField& radiance);
 
+// The media fluence an output reports: the diffusion solve's own fluence `diffusionFluence`
+// (InitialApproximationResult::diffusionFluence) when the media term is that solve's guess, not
+// iterated (`iterations` == 0: MediaFluence of its P1 radiance would average each point with its
+// upstream neighbours, a third low at the vacuum boundary and smoothed next to the light), else
+// MediaFluence(problem, radiance). `diffusionFluence` may be null or empty (no diffusion solve).
+std::vector<float> OutputMediaFluence(const Problem& problem, const RadianceField& radiance,
+                                      int iterations, const std::vector<float>* diffusionFluence);
+// sigma_a * mediaFluence * V summed over the owned points (world power units).
+double MediaAbsorbedPower(const Problem& problem, const std::vector<float>& mediaFluence);
+
 // ----------------------------------------------------------------- energy bookkeeping
 struct EnergyBalance
 {
