@@ -24,6 +24,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <sstream>
 
@@ -614,9 +615,11 @@ int vtkRTEInitialApproximation::RequestData(
     std::string guess;
     if (result.guessUsed == rte::MediaGuess::Diffusion)
     {
-      guess = " Media guess: diffusion solve (" + std::to_string(result.diffusionIterations) +
-        " conjugate-gradient iterations, " + std::to_string(result.diffusionSeconds) + " s)" +
-        (result.bootstrapped ? ", iteration bootstrapped from it." : ".");
+      char seconds[32];
+      std::snprintf(seconds, sizeof(seconds), "%.2f", result.diffusionSeconds);
+      guess = "\n  media guess: the diffusion solve (" + std::to_string(result.diffusionIterations) +
+        " conjugate-gradient iterations, " + seconds + " s)" +
+        (result.bootstrapped ? "; the iteration is bootstrapped from it" : "");
     }
     vtkOutputWindow::GetInstance()->DisplayText(
       ("RTEInitialApproximation: " + effects.Report() + guess + "\n").c_str());

@@ -4,7 +4,9 @@
 //   rte_solve --dims NX NY NZ --medium medium.f32 --light X Y Z [--power P] [--spacing H]
 //             [--backend CPU|OpenCL|CUDA] [--iterations N] [--tolerance T]
 //             [--out fluence.f32] [--json result.json]
-//             [--guess analytic|diffusion] [--bootstrap]
+//             [--guess analytic|diffusion] [--bootstrap] [--refine F]
+// --refine F solves on the grid refined F times per axis (rte::ResampleScene: the same box,
+// spacing h / F) and writes the fluence of the refined grid ((F nx) x (F ny) x (F nz) values).
 //
 // medium.f32: little-endian float32 [sigma_t][albedo][g], NX*NY*NZ values each, x fastest;
 // point (i, j, k) at (i, j, k) * H (origin 0). The light position is in the same world units.
@@ -13,6 +15,7 @@
 #include "BenchCommon.h"
 #include "rte/Backend.h"
 #include "rte/Pipeline.h"
+#include "rte/Scenes.h"
 #include "rte/Stages.h"
 
 #include <chrono>
@@ -29,6 +32,7 @@ int main(int argc, char** argv)
   double light[3] = { 0, 0, 0 }, power = 1.0, spacing = 1.0, tolerance = 1e-5;
   int iterations = 2000;
   bool bootstrap = false;
+  int refine = 1;
   rte::MediaGuess guess = rte::MediaGuess::Diffusion;
   std::string medium, out, json, backendName = "CPU";
   for (int i = 1; i < argc; ++i)
@@ -67,6 +71,8 @@ int main(int argc, char** argv)
       need(1), spacing = std::atof(argv[++i]);
     else if (a == "--iterations")
       need(1), iterations = std::atoi(argv[++i]);
+    else if (a == "--refine")
+      need(1), refine = std::atoi(argv[++i]);
     else if (a == "--bootstrap")
       bootstrap = true;
     else if (a == "--guess")
@@ -120,6 +126,14 @@ int main(int argc, char** argv)
   l.power = power;
   scene.lights.push_back(l);
 
+  if (refine < 1 || refine > 16)
+  {
+    std::fprintf(stderr, "--refine is %d: it must be 1 to 16\n", refine);
+    return 2;
+  }
+  if (refine > 1)
+    scene = rte::ResampleScene(scene, rte::RefinedDims(scene.grid.dims, refine));
+  const std::size_t points = scene.grid.PointCount();
   rte::PipelineOptions po;
   po.iteration.maxIterations = iterations;
   po.iteration.tolerance = tolerance;
@@ -137,11 +151,11 @@ int main(int argc, char** argv)
   const std::vector<float> media =
     rte::OutputMediaFluence(r.problem, r.radiance, r.report.iterations, &r.initial.diffusionFluence);
   const double scale = r.problem.FluenceScale();
-  std::vector<float> fluence(2 * n);
-  for (std::size_t p = 0; p < n; ++p)
+  std::vector<float> fluence(2 * points);
+  for (std::size_t p = 0; p < points; ++p)
   {
     fluence[p] = static_cast<float>((static_cast<double>(media[p]) + r.initial.directFluence[p]) * scale);
-    fluence[n + p] = static_cast<float>(r.initial.directFluence[p] * scale);
+    fluence[points + p] = static_cast<float>(r.initial.directFluence[p] * scale);
   }
   if (!out.empty())
   {

@@ -42,7 +42,7 @@ struct Operator
   {
     const std::size_t rows = static_cast<std::size_t>(ny) * nz;
     const std::size_t sx = 1, sy = static_cast<std::size_t>(nx), sz = sy * ny;
-    pool.ParallelFor(rows, 16, [&](std::size_t r0, std::size_t r1, int) {
+    auto rowsOf = [&](std::size_t r0, std::size_t r1, int) {
       for (std::size_t r = r0; r < r1; ++r)
       {
         const int j = static_cast<int>(r % ny), k = static_cast<int>(r / ny);
@@ -60,8 +60,228 @@ struct Operator
           y[p] = v;
         }
       }
-    });
+    };
+    if (rows * static_cast<std::size_t>(nx) < 32768)
+      rowsOf(0, rows, 0); // small (coarse) levels: not worth waking the threads
+    else
+      pool.ParallelFor(rows, 16, rowsOf);
   }
+};
+
+// A geometric multigrid V-cycle used as the conjugate gradients' preconditioner: 2 x 2 x 2 cells
+// agglomerate into one coarse cell; a coarse face conducts half the sum of the fine faces it
+// covers (what rediscretising D on the coarse cells gives for a smooth D), a coarse cell absorbs
+// (and leaks through the domain's faces) the sum of its fine cells; two damped Jacobi sweeps
+// before and after each coarse correction, many on the coarsest level. Pre- and post-smoothing
+// are the same symmetric operation, so the cycle is a symmetric positive definite
+// preconditioner, and a fixed linear one (plain CG applies).
+class Multigrid
+{
+public:
+  explicit Multigrid(const Operator& fine)
+  {
+    const Operator* cur = &fine;
+    while (static_cast<std::size_t>(cur->nx) * cur->ny * cur->nz > 512 &&
+           std::max(cur->nx, std::max(cur->ny, cur->nz)) > 1)
+    {
+      this->Coarse.push_back(Coarsen(*cur));
+      cur = &this->Coarse.back();
+    }
+    this->Factor(*cur);
+    const std::size_t levels = this->Coarse.size() + 1;
+    this->X.resize(levels);
+    this->B.resize(levels);
+    this->R.resize(levels);
+    for (std::size_t l = 0; l < levels; ++l)
+    {
+      const Operator& op = this->Level(fine, l);
+      const std::size_t n = static_cast<std::size_t>(op.nx) * op.ny * op.nz;
+      this->X[l].assign(n, 0.0);
+      this->B[l].assign(n, 0.0);
+      this->R[l].assign(n, 0.0);
+    }
+  }
+  int Levels() const { return static_cast<int>(this->Coarse.size()) + 1; }
+
+  // out = M^-1 rhs
+  void Apply(ThreadPool& pool, const Operator& fine, const std::vector<double>& rhs,
+             std::vector<double>& out)
+  {
+    this->B[0] = rhs;
+    this->Cycle(pool, fine, 0);
+    out = this->X[0];
+  }
+
+private:
+  const Operator& Level(const Operator& fine, std::size_t l) const
+  {
+    return l == 0 ? fine : this->Coarse[l - 1];
+  }
+
+  static Operator Coarsen(const Operator& f)
+  {
+    Operator c;
+    c.nx = (f.nx + 1) / 2;
+    c.ny = (f.ny + 1) / 2;
+    c.nz = (f.nz + 1) / 2;
+    const std::size_t nc = static_cast<std::size_t>(c.nx) * c.ny * c.nz;
+    c.diag.assign(nc, 0.0);
+    for (int a = 0; a < 3; ++a)
+      c.G[a].assign(nc, 0.0f);
+    const std::size_t fs[3] = { 1, static_cast<std::size_t>(f.nx), static_cast<std::size_t>(f.nx) * f.ny };
+    const std::size_t cs[3] = { 1, static_cast<std::size_t>(c.nx), static_cast<std::size_t>(c.nx) * c.ny };
+    const int fd[3] = { f.nx, f.ny, f.nz };
+    for (int k = 0; k < f.nz; ++k)
+      for (int j = 0; j < f.ny; ++j)
+        for (int i = 0; i < f.nx; ++i)
+        {
+          const std::size_t p = (static_cast<std::size_t>(k) * f.ny + j) * f.nx + i;
+          const int ci[3] = { i / 2, j / 2, k / 2 };
+          const int fi[3] = { i, j, k };
+          const std::size_t C = (static_cast<std::size_t>(ci[2]) * c.ny + ci[1]) * c.nx + ci[0];
+          // the fine cell's absorption and boundary leakage: its diagonal minus its faces
+          double m = f.diag[p];
+          for (int a = 0; a < 3; ++a)
+          {
+            if (fi[a] + 1 < fd[a])
+              m -= f.G[a][p];
+            if (fi[a] > 0)
+              m -= f.G[a][p - fs[a]];
+          }
+          c.diag[C] += m;
+          for (int a = 0; a < 3; ++a)
+            if (fi[a] + 1 < fd[a] && (fi[a] & 1)) // a face between two coarse cells
+              c.G[a][C] += 0.5f * f.G[a][p];
+        }
+    const int cd[3] = { c.nx, c.ny, c.nz };
+    for (int k = 0; k < c.nz; ++k)
+      for (int j = 0; j < c.ny; ++j)
+        for (int i = 0; i < c.nx; ++i)
+        {
+          const std::size_t C = (static_cast<std::size_t>(k) * c.ny + j) * c.nx + i;
+          const int ci[3] = { i, j, k };
+          for (int a = 0; a < 3; ++a)
+            if (ci[a] + 1 < cd[a])
+            {
+              c.diag[C] += c.G[a][C];
+              c.diag[C + cs[a]] += c.G[a][C];
+            }
+        }
+    return c;
+  }
+
+  // Dense Cholesky factor of the coarsest operator (at most 512 unknowns).
+  void Factor(const Operator& op)
+  {
+    const int n = op.nx * op.ny * op.nz;
+    this->CoarsestSize = n;
+    this->L.assign(static_cast<std::size_t>(n) * n, 0.0);
+    const std::size_t st[3] = { 1, static_cast<std::size_t>(op.nx), static_cast<std::size_t>(op.nx) * op.ny };
+    const int d[3] = { op.nx, op.ny, op.nz };
+    for (int k = 0; k < op.nz; ++k)
+      for (int j = 0; j < op.ny; ++j)
+        for (int i = 0; i < op.nx; ++i)
+        {
+          const std::size_t p = (static_cast<std::size_t>(k) * op.ny + j) * op.nx + i;
+          const int c[3] = { i, j, k };
+          this->L[p * n + p] = op.diag[p];
+          for (int a = 0; a < 3; ++a)
+            if (c[a] + 1 < d[a])
+            {
+              this->L[p * n + p + st[a]] = -op.G[a][p];
+              this->L[(p + st[a]) * n + p] = -op.G[a][p];
+            }
+        }
+    for (int c = 0; c < n; ++c)
+    {
+      double v = this->L[static_cast<std::size_t>(c) * n + c];
+      for (int k = 0; k < c; ++k)
+        v -= this->L[static_cast<std::size_t>(c) * n + k] * this->L[static_cast<std::size_t>(c) * n + k];
+      const double diag = std::sqrt(std::max(v, 1e-300));
+      this->L[static_cast<std::size_t>(c) * n + c] = diag;
+      for (int r = c + 1; r < n; ++r)
+      {
+        double w = this->L[static_cast<std::size_t>(r) * n + c];
+        for (int k = 0; k < c; ++k)
+          w -= this->L[static_cast<std::size_t>(r) * n + k] * this->L[static_cast<std::size_t>(c) * n + k];
+        this->L[static_cast<std::size_t>(r) * n + c] = w / diag;
+      }
+    }
+  }
+
+  void SolveCoarsest(std::vector<double>& x, const std::vector<double>& b) const
+  {
+    const int n = this->CoarsestSize;
+    for (int r = 0; r < n; ++r)
+    {
+      double v = b[r];
+      for (int k = 0; k < r; ++k)
+        v -= this->L[static_cast<std::size_t>(r) * n + k] * x[k];
+      x[r] = v / this->L[static_cast<std::size_t>(r) * n + r];
+    }
+    for (int r = n - 1; r >= 0; --r)
+    {
+      double v = x[r];
+      for (int k = r + 1; k < n; ++k)
+        v -= this->L[static_cast<std::size_t>(k) * n + r] * x[k];
+      x[r] = v / this->L[static_cast<std::size_t>(r) * n + r];
+    }
+  }
+
+  void Jacobi(ThreadPool& pool, const Operator& op, std::size_t l, int sweeps)
+  {
+    std::vector<double>& x = this->X[l];
+    const std::vector<double>& b = this->B[l];
+    std::vector<double>& r = this->R[l];
+    const double omega = 0.8;
+    for (int s = 0; s < sweeps; ++s)
+    {
+      op.Apply(pool, x, r);
+      for (std::size_t p = 0; p < x.size(); ++p)
+        x[p] += omega * (b[p] - r[p]) / op.diag[p];
+    }
+  }
+
+  void Cycle(ThreadPool& pool, const Operator& fine, std::size_t l)
+  {
+    const Operator& op = this->Level(fine, l);
+    std::fill(this->X[l].begin(), this->X[l].end(), 0.0);
+    if (l == this->Coarse.size())
+    {
+      this->SolveCoarsest(this->X[l], this->B[l]);
+      return;
+    }
+    this->Jacobi(pool, op, l, 2);
+    // restrict the residual: the sum over each coarse cell's fine cells
+    op.Apply(pool, this->X[l], this->R[l]);
+    const Operator& co = this->Coarse[l];
+    std::vector<double>& bc = this->B[l + 1];
+    std::fill(bc.begin(), bc.end(), 0.0);
+    for (int k = 0; k < op.nz; ++k)
+      for (int j = 0; j < op.ny; ++j)
+        for (int i = 0; i < op.nx; ++i)
+        {
+          const std::size_t p = (static_cast<std::size_t>(k) * op.ny + j) * op.nx + i;
+          const std::size_t C = (static_cast<std::size_t>(k / 2) * co.ny + j / 2) * co.nx + i / 2;
+          bc[C] += this->B[l][p] - this->R[l][p];
+        }
+    this->Cycle(pool, fine, l + 1);
+    // prolong: piecewise constant
+    const std::vector<double>& xc = this->X[l + 1];
+    for (int k = 0; k < op.nz; ++k)
+      for (int j = 0; j < op.ny; ++j)
+        for (int i = 0; i < op.nx; ++i)
+        {
+          const std::size_t p = (static_cast<std::size_t>(k) * op.ny + j) * op.nx + i;
+          this->X[l][p] += xc[(static_cast<std::size_t>(k / 2) * co.ny + j / 2) * co.nx + i / 2];
+        }
+    this->Jacobi(pool, op, l, 2);
+  }
+
+  std::vector<Operator> Coarse;
+  std::vector<std::vector<double>> X, B, R;
+  std::vector<double> L; // Cholesky factor of the coarsest level, row-major lower triangle
+  int CoarsestSize = 0;
 };
 
 // Deterministic parallel dot product: fixed chunks, summed in chunk order.
@@ -176,7 +396,8 @@ Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSou
           }
         }
       }
-  // Preconditioned conjugate gradients (Jacobi)
+  // Conjugate gradients preconditioned by a multigrid V-cycle (above)
+  Multigrid mg(A);
   std::vector<double> x(n, 0.0), r(cellSource), z(n), d(n), Ad(n);
   const double bNorm = std::sqrt(Dot(pool, r, r));
   result.fluence.assign(n, 0.0f);
@@ -189,8 +410,8 @@ Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSou
   }
   const int maxIt = options.maxIterations > 0 ? options.maxIterations
                                               : 20 * (lat.nx + lat.ny + lat.nz);
-  for (std::size_t p = 0; p < n; ++p)
-    d[p] = z[p] = r[p] / A.diag[p];
+  mg.Apply(pool, A, r, z);
+  d = z;
   double rz = Dot(pool, r, z);
   double rel = 1.0;
   int it = 0;
@@ -203,7 +424,6 @@ Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSou
       {
         x[p] += alpha * d[p];
         r[p] -= alpha * Ad[p];
-        z[p] = r[p] / A.diag[p];
       }
     });
     rel = std::sqrt(Dot(pool, r, r)) / bNorm;
@@ -212,6 +432,7 @@ Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSou
       ++it;
       break;
     }
+    mg.Apply(pool, A, r, z);
     const double rzNew = Dot(pool, r, z);
     const double beta = rzNew / rz;
     rz = rzNew;

@@ -136,7 +136,7 @@ int main()
   // 1-4
   const GreenResult coarse = Green(1), fine = Green(3);
   const double order = std::log(coarse.worst / fine.worst) / std::log(3.0);
-  std::printf("Green's function error %.2e (h) -> %.2e (h/3): order %.2f (tolerances: %.0e, %.0e, order >= 1.7)\n",
+  std::printf("Green's function error %.2e (h) -> %.2e (h/3): order %.2f (tolerances: %.2g, %.2g, order >= 1.7)\n",
               coarse.worst, fine.worst, order, 0.13, 1.2e-2);
   RTE_CHECK(coarse.worst <= 0.13, "phi at h: %.3e from the closed form", coarse.worst);
   RTE_CHECK(fine.worst <= 1.2e-2, "phi at h/3: %.3e from the closed form", fine.worst);
@@ -223,6 +223,7 @@ int main()
     source[source.size() / 2] = 1.0;
     rte::DiffusionOptions o;
     o.maxIterations = 2;
+    o.tolerance = 1e-30; // out of reach in 2 iterations
     rte::DiffusionResult d;
     rte::Status st = rte::SolveDiffusion(problem, source, o, d);
     std::printf("stopped early: %s\n", st.message.c_str());

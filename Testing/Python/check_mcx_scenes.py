@@ -70,7 +70,7 @@ BOUNDS["diffusion"] = {
     "thin_albedo090": (0.133, 0.058, 0.01),
     "tissue_g09": (0.054, 0.082, 0.01),
     "two_layers": (0.053, 0.073, 0.01),
-    "void_near_light": (0.154, 0.183, 0.01),
+    "void_near_light": (0.11, 0.18, 0.01),
 }
 BOUNDS["bootstrap"] = {
     "albedo050": (0.49, 1.25, 0.01),
@@ -99,6 +99,10 @@ def metrics(phi, ref, rel_sem, st, alb, light, absorbed, ref_absorbed):
             "absorbed_rel": absorbed / ref_absorbed - 1.0}
 
 
+def refine_factor(extra):
+    return int(extra[extra.index("--refine") + 1]) if "--refine" in extra else 1
+
+
 def run_scene(name, solver, backend, work, extra):
     st, alb, g, light, desc = mcx_scenes.scene(name)
     ref = np.load(os.path.join(HERE, "..", "Data", "MCX", name + ".npz"))
@@ -114,7 +118,13 @@ def run_scene(name, solver, backend, work, extra):
     if p.returncode != 0:
         raise RuntimeError("%s failed (%d): %s %s" % (" ".join(cmd), p.returncode, p.stdout, p.stderr))
     raw = np.fromfile(out, dtype="<f4").astype(float)
-    phi = raw[: n ** 3].reshape(st.shape)
+    f = refine_factor(extra)
+    if f > 1:
+        # the refined grid's cells tile the MCX voxels: average the f^3 points of each
+        m = n * f
+        phi = raw[: m ** 3].reshape(n, f, n, f, n, f).mean(axis=(1, 3, 5))
+    else:
+        phi = raw[: n ** 3].reshape(st.shape)
     with open(js) as f:
         info = json.load(f)
     absorbed = (info["direct_absorbed"] + info["media_absorbed_from_fluence"]) / info["emitted"]
@@ -157,6 +167,9 @@ def main():
     ap.add_argument("--mode", default="iterated", choices=sorted(MODES),
                     help="how the media term is computed (MODES above)")
     ap.add_argument("--solver-args", default="", help="more rte_solve arguments")
+    ap.add_argument("--refine", type=int, default=1,
+                    help="solve on the grid refined this many times per axis and compare the mean of "
+                         "each MCX voxel's points (no regression bounds apply)")
     ap.add_argument("--markdown", nargs="+", metavar=("LABEL=JSON", "..."),
                     help="print a Markdown table of earlier --json results (no solving)")
     a = ap.parse_args()
@@ -171,11 +184,12 @@ def main():
           % ("scene", "l2", "mean_rel", "absorbed", "iterations", "s", 100 * TARGETS["l2"],
              100 * TARGETS["mean_rel"], 100 * TARGETS["absorbed"]))
     for name in a.scenes:
-        r = run_scene(name, a.solver, a.backend, work, MODES[a.mode] + a.solver_args.split())
+        extra = MODES[a.mode] + a.solver_args.split() + (["--refine", str(a.refine)] if a.refine > 1 else [])
+        r = run_scene(name, a.solver, a.backend, work, extra)
         r["targets_met"] = {"l2": r["l2"] <= TARGETS["l2"], "mean_rel": r["mean_rel"] <= TARGETS["mean_rel"],
                             "absorbed": abs(r["absorbed_rel"]) <= TARGETS["absorbed"]}
         results[name] = r
-        bound = BOUNDS.get(a.mode, {}).get(name)
+        bound = BOUNDS.get(a.mode, {}).get(name) if a.refine == 1 else None
         line = "%-16s %5.1f%% %7.1f%% %+8.2f%% %10d %6.1f" % (
             name, 100 * r["l2"], 100 * r["mean_rel"], 100 * r["absorbed_rel"], r["iterations"], r["seconds"])
         if bound:

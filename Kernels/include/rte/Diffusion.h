@@ -8,7 +8,9 @@
 // (sigma_t' the transport-corrected extinction, so forward scattering enters through g), with
 // the harmonic mean of D on the faces between voxels and Marshak's vacuum condition on the
 // domain's faces (no diffuse light enters: J_out = phi_b / 2). The linear system is symmetric
-// positive definite; it is solved by conjugate gradients with a Jacobi preconditioner.
+// positive definite; it is solved by conjugate gradients preconditioned by a geometric multigrid
+// V-cycle (2 x 2 x 2 agglomeration, damped Jacobi smoothing, a dense Cholesky solve on the
+// coarsest level of at most 512 cells): 8-9 iterations from 33^3 to 99^3 where Jacobi took 45-128.
 //
 // Bootstrap. The media radiance is written L = L_D + delta, with L_D the P1 radiance of the
 // diffusion solution on the 12 directions, L_D,d = phi / 4pi + 3 / (4pi) omega_d . E with
@@ -36,10 +38,12 @@ namespace rte
 struct DiffusionOptions
 {
   double tolerance = 1e-7;     // relative residual ||b - A phi|| / ||b|| of the linear system
-  int maxIterations = 0;       // 0: 20 x (nx + ny + nz), enough for the grids tried (about 5x the use)
+  int maxIterations = 0;       // 0: 20 x (nx + ny + nz)
   // Floor on sigma_t' in the diffusion coefficient, per smallest spacing: a void (sigma_t = 0)
-  // would have an infinite D; at the floor it is an almost isothermal region of D = 33 spacings.
-  double minTransportExtinction = 0.01;
+  // would have an infinite D; at the floor, D = 3.3 spacings. Chosen on the MCX scene with a
+  // void next to the light (L2 12.3 % at 0.01, 8.6 % at 0.1, 14.1 % at 0.33); it also bounds the
+  // conjugate gradients' condition number where a grid is mostly vacuum (a cloud).
+  double minTransportExtinction = 0.1;
   int threads = 0;             // <= 0: hardware concurrency (or RTE_NUM_THREADS)
 };
 
