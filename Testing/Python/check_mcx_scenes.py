@@ -58,6 +58,8 @@ BOUNDS = {
         "tissue_g09": (1.15, 32.0, 0.29),
         "two_layers": (0.88, 3.7, 0.06),
         "void_near_light": (0.47, 1.42, 0.01),
+        "smoke_thin": (0.17, 0.20, 0.012),
+        "fog_thin_g06": (0.51, 0.42, 0.058),
     },
 }
 BOUNDS["analytic"] = BOUNDS["iterated"]
@@ -71,6 +73,8 @@ BOUNDS["diffusion"] = {
     "tissue_g09": (0.054, 0.082, 0.01),
     "two_layers": (0.053, 0.073, 0.01),
     "void_near_light": (0.11, 0.18, 0.01),
+    "smoke_thin": (0.069, 0.124, 0.07),
+    "fog_thin_g06": (0.47, 0.78, 0.65),
 }
 BOUNDS["bootstrap"] = {
     "albedo050": (0.49, 1.25, 0.01),
@@ -82,6 +86,8 @@ BOUNDS["bootstrap"] = {
     "tissue_g09": (0.42, 21.0, 0.01),
     "two_layers": (0.62, 2.5, 0.022),
     "void_near_light": (0.48, 1.02, 0.064),
+    "smoke_thin": (0.17, 0.20, 0.012),
+    "fog_thin_g06": (0.52, 0.43, 0.056),
 }
 
 

@@ -1,7 +1,10 @@
 """The Monte Carlo reference scenes of the accuracy suite (issue 13): media users bring (tissue,
 1-10 mean free paths per voxel, forward scattering, layers, inclusions, voids, a light outside
-the volume) and a thin medium, each on a 64^3 grid of 1 mm voxels with one isotropic point light
-and a vacuum boundary.
+the volume) and thin media (a cube of 0.2 /mm; smoke and fog of 0.05 /mm, 3.2 mean free paths
+across), each on a 64^3 grid of 1 mm voxels with one isotropic point light and a vacuum boundary.
+The references have 1e8 photons (pmcx on the device machine), except smoke_thin and fog_thin_g06:
+1e7 photons with pmcxcl on PoCL on the development VM (Testing/Data/MCX/generation_thin.log; the
+GPU machine was not available that session).
 
 One definition serves both sides:
   * the generator (`python3 mcx_scenes.py generate OUTDIR --photons 1e8`) runs MCX (`pmcx`, CUDA,
@@ -98,6 +101,10 @@ SCENES = {
                       lambda: _homogeneous(0.1, 0.9, 0.0), (-6.0, 32.0, 32.0), 8),
     "thin_albedo090": ("thin: sigma_t 0.2 /mm, albedo 0.9 (0.28 mean free paths per step)",
                        lambda: _homogeneous(0.02, 0.18, 0.0), (32.0, 32.0, 32.0), 0),
+    "smoke_thin": ("thin smoke: sigma_t 0.05 /mm, albedo 0.5 (3.2 mean free paths across the cube)",
+                   lambda: _homogeneous(0.025, 0.025, 0.0), (32.0, 32.0, 32.0), 0),
+    "fog_thin_g06": ("thin fog: sigma_t 0.05 /mm, albedo 0.9, g 0.6 (3.2 mean free paths across)",
+                     lambda: _homogeneous(0.005, 0.045, 0.6), (32.0, 32.0, 32.0), 0),
 }
 
 
