@@ -87,8 +87,8 @@ public:
   ///@{
   /// How the media term is guessed (rte::MediaGuess): 0 Analytic (the paper's eqs. 8-9,
   /// infinite-medium diffusion with the local properties), 1 Diffusion (default: a numerical
-  /// diffusion solve on the grid from the exact collided source, rte/Diffusion.h; single-rank
-  /// runs, distributed runs fall back to Analytic with a warning).
+  /// diffusion solve on the grid from the exact collided source, rte/Diffusion.h; distributed
+  /// runs gather the medium on every rank and repeat the solve, rte::ApplyMediaGuess).
   vtkSetClampMacro(MediaGuess, int, 0, 1);
   vtkGetMacro(MediaGuess, int);
   ///@}

@@ -75,6 +75,11 @@ function (rte_add_pvbatch_test name script)
   endif ()
   set_tests_properties("${name}" PROPERTIES TIMEOUT ${arg_TIMEOUT} LABELS "pvbatch;${arg_LABELS}"
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+  if (arg_RENDERS)
+    # xvfb-run -a picks "the first free display" without a lock: two started at once under
+    # ctest -j can take the same one, and one of them aborts creating its window (seen in CI)
+    set_tests_properties("${name}" PROPERTIES RESOURCE_LOCK xvfb)
+  endif ()
 endfunction ()
 
 rte_add_pvbatch_test(Physics.PureAbsorber test_absorber.py)
@@ -128,7 +133,7 @@ if (RTE_PARAVIEW_GUI AND RTE_XVFB_RUN)
             --work "${rte_work_dir}/gui" --paraview "${RTE_PARAVIEW_GUI}"
             --xvfb-run "${RTE_XVFB_RUN}" --timeout 300
     WORKING_DIRECTORY "${rte_work_dir}")
-  set_tests_properties(Plugin.GUI PROPERTIES TIMEOUT 360 LABELS "gui"
+  set_tests_properties(Plugin.GUI PROPERTIES TIMEOUT 360 LABELS "gui" RESOURCE_LOCK xvfb
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 else ()
   message(WARNING "RTE: the paraview GUI client or xvfb-run not found: Plugin.GUI not registered")
@@ -145,6 +150,7 @@ set_tests_properties(Plugin.Install PROPERTIES TIMEOUT 300 LABELS "install"
 if (RTE_XVFB_RUN)
   add_test(NAME Examples.Brain COMMAND bash "${rte_python_dir}/run_brain_example.sh"
     "${RTE_PVBATCH}" "${RTE_XVFB_RUN}" "$<TARGET_FILE:RadiativeTransfer>" "${rte_work_dir}")
-  set_tests_properties(Examples.Brain PROPERTIES LABELS "examples" TIMEOUT 600 SKIP_RETURN_CODE 77)
+  set_tests_properties(Examples.Brain PROPERTIES LABELS "examples" TIMEOUT 600 SKIP_RETURN_CODE 77
+    RESOURCE_LOCK xvfb)
 endif ()
 

@@ -5,6 +5,8 @@
 //             [--backend CPU|OpenCL|CUDA] [--iterations N] [--tolerance T]
 //             [--out fluence.f32] [--json result.json]
 //             [--guess analytic|diffusion] [--bootstrap] [--refine F]
+// --slabs N [--halo-period K] runs N slabs in threads exchanging every K iterations (rte::RunSlabs,
+// the distributed algorithm; no energy bookkeeping in the JSON then).
 // --refine F solves on the grid refined F times per axis (rte::ResampleScene: the same box,
 // spacing h / F) and writes the fluence of the refined grid ((F nx) x (F ny) x (F nz) values).
 //
@@ -16,6 +18,7 @@
 #include "rte/Backend.h"
 #include "rte/Pipeline.h"
 #include "rte/Scenes.h"
+#include "rte/Slabs.h"
 #include "rte/Stages.h"
 
 #include <chrono>
@@ -32,7 +35,7 @@ int main(int argc, char** argv)
   double light[3] = { 0, 0, 0 }, power = 1.0, spacing = 1.0, tolerance = 1e-5;
   int iterations = 2000;
   bool bootstrap = false;
-  int refine = 1;
+  int refine = 1, slabs = 1, haloPeriod = 1;
   rte::MediaGuess guess = rte::MediaGuess::Diffusion;
   std::string medium, out, json, backendName = "CPU";
   for (int i = 1; i < argc; ++i)
@@ -71,6 +74,10 @@ int main(int argc, char** argv)
       need(1), spacing = std::atof(argv[++i]);
     else if (a == "--iterations")
       need(1), iterations = std::atoi(argv[++i]);
+    else if (a == "--slabs")
+      need(1), slabs = std::atoi(argv[++i]);
+    else if (a == "--halo-period")
+      need(1), haloPeriod = std::atoi(argv[++i]);
     else if (a == "--refine")
       need(1), refine = std::atoi(argv[++i]);
     else if (a == "--bootstrap")
@@ -139,6 +146,69 @@ int main(int argc, char** argv)
   po.iteration.tolerance = tolerance;
   po.initial.bootstrap = bootstrap;
   po.initial.guess = guess;
+  if (slabs < 1 || haloPeriod < 1)
+  {
+    std::fprintf(stderr, "--slabs %d and --halo-period %d must both be >= 1\n", slabs, haloPeriod);
+    return 2;
+  }
+  if (slabs > 1)
+  {
+    rte::SlabRunOptions so;
+    so.slabs = slabs;
+    so.backend = backend->Kind();
+    so.pipeline = po;
+    so.pipeline.iteration.haloExchangePeriod = haloPeriod;
+    rte::SlabRunResult sr;
+    const auto ts = std::chrono::steady_clock::now();
+    rte::Status st = rte::RunSlabs(scene, so, sr);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
+    if (!st)
+    {
+      std::fprintf(stderr, "%s\n", st.message.c_str());
+      return 1;
+    }
+    // the direct term's bookkeeping does not depend on the slabs: one rank's
+    rte::PipelineOptions once = po;
+    once.iteration.maxIterations = 0;
+    rte::PipelineResult one;
+    st = rte::RunPipeline(*backend, scene, once, one);
+    if (!st)
+    {
+      std::fprintf(stderr, "%s\n", st.message.c_str());
+      return 1;
+    }
+    rte::EnergyBalance b =
+      rte::ComputeEnergyBalance(one.problem, one.initial.opticalDepth, one.initial.source, one.radiance);
+    std::vector<float> fluence(2 * points);
+    std::vector<float> media(points);
+    const double scale = one.problem.FluenceScale();
+    for (std::size_t p = 0; p < points; ++p)
+    {
+      fluence[p] = sr.mediaFluence[p] + sr.directFluence[p];
+      fluence[points + p] = sr.directFluence[p];
+      media[p] = static_cast<float>(sr.mediaFluence[p] / scale);
+    }
+    b.mediaAbsorbedFromFluence = rte::MediaAbsorbedPower(one.problem, media);
+    if (!out.empty())
+    {
+      std::ofstream o(out, std::ios::binary);
+      o.write(reinterpret_cast<const char*>(fluence.data()), static_cast<std::streamsize>(fluence.size() * 4));
+    }
+    std::printf("%d slabs (K = %d): %d iterations (%s, residual %.2e), total %.3f s\n", slabs, haloPeriod,
+                sr.report.iterations, rte::StopReasonName(sr.report.reason), sr.report.residual, seconds);
+    if (!json.empty())
+    {
+      std::ofstream j(json);
+      j << "{\"backend\": \"" << backend->Description() << " x " << slabs << " slabs, K = " << haloPeriod
+        << "\", \"iterations\": " << sr.report.iterations << ", \"stop\": \""
+        << rte::StopReasonName(sr.report.reason) << "\", \"residual\": " << sr.report.residual
+        << ", \"seconds\": " << seconds << ", \"emitted\": " << b.emitted
+        << ", \"direct_absorbed\": " << b.directAbsorbed << ", \"direct_collided\": " << b.directCollided
+        << ", \"media_absorbed\": " << b.mediaAbsorbedFromFluence
+        << ", \"media_absorbed_from_fluence\": " << b.mediaAbsorbedFromFluence << "}\n";
+    }
+    return 0;
+  }
   rte::PipelineResult r;
   const auto t0 = std::chrono::steady_clock::now();
   rte::Status st = rte::RunPipeline(*backend, scene, po, r);

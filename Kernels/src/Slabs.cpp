@@ -306,7 +306,8 @@ Status IterateSlabs(std::vector<SlabState>& states, const IterationOptions& opti
   for (int s = 0; s < n; ++s)
   {
     const Problem& p = states[s].problem;
-    Scatter(p, MediaFluence(p, radiance[s]), p.FluenceScale(), result.mediaFluence);
+    Scatter(p, OutputMediaFluence(p, radiance[s], reports[s].iterations, &states[s].initial.diffusionFluence),
+            p.FluenceScale(), result.mediaFluence);
   }
   return Status::Success();
 }
