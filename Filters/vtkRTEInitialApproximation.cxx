@@ -503,24 +503,19 @@ int vtkRTEInitialApproximation::RequestData(
     ok = st.Ok();
     message = st.message;
   }
+  // a distributed diffusion guess gathers the medium from every rank (rte::ApplyMediaGuess):
+  // all ranks enter it, or none
+  if (slab.parallel.distributed && rtevtk::AgreeAll(slab.parallel, ok))
+  {
+    rte::Status st = rte::ApplyMediaGuess(problem, options, result, &comm);
+    ok = st.Ok();
+    message = st.message;
+  }
   if (!rtevtk::AgreeAll(slab.parallel, ok))
   {
     vtkErrorMacro(<< rtevtk::FailureMessage(ok, message));
     output->Initialize();
     return 0;
-  }
-  if (slab.parallel.distributed)
-  {
-    // the diffusion guess gathers the medium from every rank (rte::ApplyMediaGuess)
-    rte::Status st = rte::ApplyMediaGuess(problem, options, result, &comm);
-    ok = st.Ok();
-    message = st.message;
-    if (!rtevtk::AgreeAll(slab.parallel, ok))
-    {
-      vtkErrorMacro(<< rtevtk::FailureMessage(ok, message));
-      output->Initialize();
-      return 0;
-    }
   }
 
   if (!effects.iterate)

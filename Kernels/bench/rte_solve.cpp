@@ -6,7 +6,7 @@
 //             [--out fluence.f32] [--json result.json]
 //             [--guess analytic|diffusion] [--bootstrap] [--refine F]
 // --slabs N [--halo-period K] runs N slabs in threads exchanging every K iterations (rte::RunSlabs,
-// the distributed algorithm; no energy bookkeeping in the JSON then).
+// the distributed algorithm; the direct term and its bookkeeping are one rank's).
 // --refine F solves on the grid refined F times per axis (rte::ResampleScene: the same box,
 // spacing h / F) and writes the fluence of the refined grid ((F nx) x (F ny) x (F nz) values).
 //
@@ -151,6 +151,25 @@ int main(int argc, char** argv)
     std::fprintf(stderr, "--slabs %d and --halo-period %d must both be >= 1\n", slabs, haloPeriod);
     return 2;
   }
+  // one rank's pipeline; with slabs, the slabs' media fluence replaces its (the direct term and
+  // its bookkeeping do not depend on the slabs, so one rank's are reported)
+  rte::PipelineOptions once = po;
+  if (slabs > 1)
+    once.iteration.maxIterations = 0;
+  rte::PipelineResult r;
+  auto t0 = std::chrono::steady_clock::now();
+  rte::Status st = rte::RunPipeline(*backend, scene, once, r);
+  double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!st)
+  {
+    std::fprintf(stderr, "%s\n", st.message.c_str());
+    return 1;
+  }
+  std::vector<float> media =
+    rte::OutputMediaFluence(r.problem, r.radiance, r.report.iterations, &r.initial.diffusionFluence);
+  const double scale = r.problem.FluenceScale();
+  std::string description = backend->Description();
+  rte::IterationReport report = r.report;
   if (slabs > 1)
   {
     rte::SlabRunOptions so;
@@ -159,68 +178,19 @@ int main(int argc, char** argv)
     so.pipeline = po;
     so.pipeline.iteration.haloExchangePeriod = haloPeriod;
     rte::SlabRunResult sr;
-    const auto ts = std::chrono::steady_clock::now();
-    rte::Status st = rte::RunSlabs(scene, so, sr);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
+    t0 = std::chrono::steady_clock::now();
+    st = rte::RunSlabs(scene, so, sr);
+    seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!st)
     {
       std::fprintf(stderr, "%s\n", st.message.c_str());
       return 1;
     }
-    // the direct term's bookkeeping does not depend on the slabs: one rank's
-    rte::PipelineOptions once = po;
-    once.iteration.maxIterations = 0;
-    rte::PipelineResult one;
-    st = rte::RunPipeline(*backend, scene, once, one);
-    if (!st)
-    {
-      std::fprintf(stderr, "%s\n", st.message.c_str());
-      return 1;
-    }
-    rte::EnergyBalance b =
-      rte::ComputeEnergyBalance(one.problem, one.initial.opticalDepth, one.initial.source, one.radiance);
-    std::vector<float> fluence(2 * points);
-    std::vector<float> media(points);
-    const double scale = one.problem.FluenceScale();
     for (std::size_t p = 0; p < points; ++p)
-    {
-      fluence[p] = sr.mediaFluence[p] + sr.directFluence[p];
-      fluence[points + p] = sr.directFluence[p];
       media[p] = static_cast<float>(sr.mediaFluence[p] / scale);
-    }
-    b.mediaAbsorbedFromFluence = rte::MediaAbsorbedPower(one.problem, media);
-    if (!out.empty())
-    {
-      std::ofstream o(out, std::ios::binary);
-      o.write(reinterpret_cast<const char*>(fluence.data()), static_cast<std::streamsize>(fluence.size() * 4));
-    }
-    std::printf("%d slabs (K = %d): %d iterations (%s, residual %.2e), total %.3f s\n", slabs, haloPeriod,
-                sr.report.iterations, rte::StopReasonName(sr.report.reason), sr.report.residual, seconds);
-    if (!json.empty())
-    {
-      std::ofstream j(json);
-      j << "{\"backend\": \"" << backend->Description() << " x " << slabs << " slabs, K = " << haloPeriod
-        << "\", \"iterations\": " << sr.report.iterations << ", \"stop\": \""
-        << rte::StopReasonName(sr.report.reason) << "\", \"residual\": " << sr.report.residual
-        << ", \"seconds\": " << seconds << ", \"emitted\": " << b.emitted
-        << ", \"direct_absorbed\": " << b.directAbsorbed << ", \"direct_collided\": " << b.directCollided
-        << ", \"media_absorbed\": " << b.mediaAbsorbedFromFluence
-        << ", \"media_absorbed_from_fluence\": " << b.mediaAbsorbedFromFluence << "}\n";
-    }
-    return 0;
+    report = sr.report;
+    description += " x " + std::to_string(slabs) + " slabs, K = " + std::to_string(haloPeriod);
   }
-  rte::PipelineResult r;
-  const auto t0 = std::chrono::steady_clock::now();
-  rte::Status st = rte::RunPipeline(*backend, scene, po, r);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!st)
-  {
-    std::fprintf(stderr, "%s\n", st.message.c_str());
-    return 1;
-  }
-  const std::vector<float> media =
-    rte::OutputMediaFluence(r.problem, r.radiance, r.report.iterations, &r.initial.diffusionFluence);
-  const double scale = r.problem.FluenceScale();
   std::vector<float> fluence(2 * points);
   for (std::size_t p = 0; p < points; ++p)
   {
@@ -243,15 +213,16 @@ int main(int argc, char** argv)
   else if (!r.initial.guessNote.empty())
     std::printf("media guess: %s\n", r.initial.guessNote.c_str());
   std::printf("%s: %d iterations (%s, residual %.2e), initial %.3f s, total %.3f s\n",
-              backend->Description().c_str(), r.report.iterations,
-              rte::StopReasonName(r.report.reason), r.report.residual, r.initialSeconds, seconds);
+              description.c_str(), report.iterations, rte::StopReasonName(report.reason),
+              report.residual, r.initialSeconds, seconds);
   if (!json.empty())
   {
+    // with slabs, media_absorbed (the discrete bookkeeping) and media_escaped are one rank's guess's
     std::ofstream j(json);
-    j << "{\"backend\": \"" << backend->Description() << "\", \"iterations\": " << r.report.iterations
-      << ", \"stop\": \"" << rte::StopReasonName(r.report.reason) << "\", \"residual\": "
-      << r.report.residual << ", \"initial_seconds\": " << r.initialSeconds
-      << ", \"iteration_seconds\": " << r.report.seconds << ", \"seconds\": " << seconds
+    j << "{\"backend\": \"" << description << "\", \"iterations\": " << report.iterations
+      << ", \"stop\": \"" << rte::StopReasonName(report.reason) << "\", \"residual\": "
+      << report.residual << ", \"initial_seconds\": " << r.initialSeconds
+      << ", \"iteration_seconds\": " << report.seconds << ", \"seconds\": " << seconds
       << ", \"emitted\": " << b.emitted << ", \"direct_absorbed\": " << b.directAbsorbed
       << ", \"direct_scattered\": " << b.directScattered << ", \"direct_collided\": "
       << b.directCollided << ", \"media_absorbed\": " << b.mediaAbsorbed
