@@ -12,9 +12,13 @@ namespace
 {
 std::string Fmt(const char* fmt, double a, double b = 0.0, double c = 0.0)
 {
-  char buf[256];
-  std::snprintf(buf, sizeof buf, fmt, a, b, c);
-  return buf;
+  const int n = std::snprintf(nullptr, 0, fmt, a, b, c);
+  if (n <= 0)
+    return std::string();
+  std::string out(static_cast<std::size_t>(n) + 1, '\0');
+  std::snprintf(&out[0], out.size(), fmt, a, b, c);
+  out.resize(static_cast<std::size_t>(n));
+  return out;
 }
 
 // Optical depth along the segment from `from` to `to` (world units), nearest-point sampling at
@@ -76,6 +80,7 @@ SceneAnalysis AnalyzeScene(const Scene& s)
   int box[6] = { nx, -1, ny, -1, nz, -1 };
   std::vector<double> lineX(static_cast<std::size_t>(ny) * nz, 0.0),
     lineY(static_cast<std::size_t>(nx) * nz, 0.0), lineZ(static_cast<std::size_t>(nx) * ny, 0.0);
+  std::vector<double> trX(lineX.size(), 0.0), trY(lineY.size(), 0.0), trZ(lineZ.size(), 0.0);
   std::size_t p = 0;
   float maxSigma = 0.0f;
   for (int k = 0; k < nz; ++k)
@@ -103,6 +108,10 @@ SceneAnalysis AnalyzeScene(const Scene& s)
         lineX[static_cast<std::size_t>(k) * ny + j] += sigma * g.spacing[0];
         lineY[static_cast<std::size_t>(k) * nx + i] += sigma * g.spacing[1];
         lineZ[static_cast<std::size_t>(j) * nx + i] += sigma * g.spacing[2];
+        const double sigmaTr = sigma * (1.0 - alb * an);
+        trX[static_cast<std::size_t>(k) * ny + j] += sigmaTr * g.spacing[0];
+        trY[static_cast<std::size_t>(k) * nx + i] += sigmaTr * g.spacing[1];
+        trZ[static_cast<std::size_t>(j) * nx + i] += sigmaTr * g.spacing[2];
       }
   if (a.occupiedPoints == 0)
   {
@@ -116,6 +125,9 @@ SceneAnalysis AnalyzeScene(const Scene& s)
     a.opticalExtent = std::max(a.opticalExtent, v);
   for (double v : lineZ)
     a.opticalExtent = std::max(a.opticalExtent, v);
+  for (const std::vector<double>* line : { &trX, &trY, &trZ })
+    for (double v : *line)
+      a.transportOpticalExtent = std::max(a.transportOpticalExtent, v);
   a.multipleScatteringEstimate =
     a.occupiedPoints ? std::max(0.0, a.albedoMax) * (1.0 - std::exp(-a.opticalExtent)) : 0.0;
 
@@ -262,6 +274,18 @@ EffectsDecision DecideEffects(const Scene& scene, const SceneAnalysis& a, Effect
 
   if (d.iterate)
   {
+    // which media term the measured regime favours (MCX scenes, docs/Accuracy.md): a note only
+    if (a.transportOpticalExtent >= kDiffusiveTransportExtent)
+      d.notes.push_back(Fmt("transport optical extent %.3g >= %.0f (diffusive): the diffusion solve "
+                            "alone (FCCIteration NumberOfIterations = 0) was measured closer to Monte "
+                            "Carlo than the converged iteration on every such reference scene "
+                            "(extents 12.8-64: L2 1.3-11 %% against 13-92 %%)",
+        a.transportOpticalExtent, kDiffusiveTransportExtent));
+    else if (a.transportOpticalExtent < kThinTransportExtent)
+      d.notes.push_back(Fmt("transport optical extent %.3g < %.0f (thin): iterate; the diffusion solve "
+                            "alone was measured wrong on such reference scenes (absorbed power +52 %% "
+                            "at extent 1.5, +5.6 %% at 3.2; the iteration: +4.6 %%, +0.9 %%)",
+        a.transportOpticalExtent, kThinTransportExtent));
     d.isotropicKernel = a.anisotropyMin == 0.0 && a.anisotropyMax == 0.0;
     if (d.isotropicKernel)
       d.notes.push_back("g = 0 everywhere: the isotropic kernel (no phase matrix; exact)");

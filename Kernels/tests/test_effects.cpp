@@ -131,6 +131,36 @@ int main(int argc, char** argv)
   }
   RTE_REPORT("backend: %s", g_backend->Description().c_str());
 
+  // the regime note on the media term: transport optical extent sigma_t (1 - a g) x 32 voxels
+  {
+    struct Regime
+    {
+      double sigma, albedo, g;
+    };
+    const Regime regimes[] = { { 1.0, 0.9, 0.0 },    // extent 32: diffusive
+                               { 0.5, 0.99, 0.9 },   // 32 x 0.5 x 0.109 = 1.74: thin
+                               { 0.05, 0.9, 0.6 },   // 0.74: thin
+                               { 0.2, 0.9, 0.0 } };  // 6.4: between, no note
+    for (const Regime& r : regimes)
+    {
+      rte::Scene s = Cube(32, r.sigma, r.albedo, r.g);
+      const rte::SceneAnalysis a = rte::AnalyzeScene(s);
+      const std::string report = rte::DecideEffects(s, a, rte::Effects::MultipleScattering).Report();
+      const double extent = 32.0 * r.sigma * (1.0 - r.albedo * r.g);
+      const bool diffusive = extent >= rte::kDiffusiveTransportExtent;
+      const bool thin = extent < rte::kThinTransportExtent;
+      const bool hasDiffusive = report.find("(diffusive)") != std::string::npos;
+      const bool hasThin = report.find("(thin)") != std::string::npos;
+      RTE_REPORT("regime note: sigma_t %.2g, albedo %.2g, g %.2g: transport extent %.3g (analysis %.3g): %s",
+                 r.sigma, r.albedo, r.g, extent, a.transportOpticalExtent,
+                 hasDiffusive ? "diffusive" : hasThin ? "thin" : "no note");
+      RTE_CHECK(std::fabs(a.transportOpticalExtent - extent) <= 1e-4 * extent,
+                "transport optical extent %.6g, expected %.6g", a.transportOpticalExtent, extent);
+      RTE_CHECK(hasDiffusive == diffusive && hasThin == thin,
+                "extent %.3g: the report says diffusive %d thin %d", extent, hasDiffusive, hasThin);
+    }
+  }
+
   // no medium
   {
     rte::Scene s = Cube(24, 0.0, 0.9);

@@ -55,6 +55,12 @@ struct LightAnalysis
   bool negligible = false;
 };
 
+// The transport optical extents of the MCX reference scenes that bound the measured regimes:
+// at 12.8 and above the diffusion solve alone beat the converged iteration on every scene, at 3.2
+// and below it did not (docs/Accuracy.md); in between nothing was measured.
+constexpr double kDiffusiveTransportExtent = 10.0;
+constexpr double kThinTransportExtent = 4.0;
+
 struct SceneAnalysis
 {
   std::size_t points = 0;
@@ -64,6 +70,9 @@ struct SceneAnalysis
   double anisotropyMin = 0.0, anisotropyMax = 0.0; // over occupied points
   double maxOpticalThicknessPerStep = 0.0;
   double opticalExtent = 0.0; // the largest optical depth along a grid line (any axis)
+  // the same with the transport-corrected extinction sigma_t (1 - albedo g): how diffusive the
+  // medium is (where the diffusion solve alone beats the iteration, docs/Accuracy.md)
+  double transportOpticalExtent = 0.0;
   // estimated share of the scattered light that scatters again: albedo_max (1 - e^-extent)
   double multipleScatteringEstimate = 0.0;
   std::vector<LightAnalysis> lights;
