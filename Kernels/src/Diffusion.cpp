@@ -517,16 +517,12 @@ double AddBootstrapCorrection(const Problem& problem, const RadianceField& LD,
   const std::size_t n = problem.StoredPoints();
   float stepLength[3];
   rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
-  auto inside = [&](int i, int j, int k) {
-    return i >= 0 && i < lat.nx && j >= 0 && j < lat.ny && k >= 0 && k < lat.nz;
-  };
   auto index = [&](int i, int j, int k) {
     return (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
   };
   double maxQ = 0.0;
   for (float v : source.data)
     maxQ = std::max(maxQ, static_cast<double>(std::fabs(v)));
-  std::vector<float> correction(source.data.size(), 0.0f);
   double maxC = 0.0;
   for (int k = lat.kBegin; k < lat.kEnd; ++k)
     for (int j = 0; j < lat.ny; ++j)
@@ -553,12 +549,10 @@ double AddBootstrapCorrection(const Problem& problem, const RadianceField& LD,
         for (int e = 0; e < RTE_NUM_DIRS; ++e)
         {
           if ((inflow >> e) & 1)
-            continue; // the half step from the vacuum: no correction
+            continue; // the half step from the vacuum (upstream outside): no correction
           int ox, oy, oz;
           rteDirectionOffset(e, &ox, &oy, &oz);
           const int ui = i - ox, uj = j - oy, uk = k - oz;
-          if (!inside(ui, uj, uk))
-            continue;
           // L_D at the upstream point and at the step's midpoint (the centre of the square of
           // four lattice points the step crosses diagonally: their mean)
           float up[RTE_NUM_DIRS], centre[RTE_NUM_DIRS], sUp[RTE_NUM_DIRS], sMid[RTE_NUM_DIRS];
@@ -595,12 +589,10 @@ double AddBootstrapCorrection(const Problem& problem, const RadianceField& LD,
           const double exact = J1 * m0 + (4.0 * Jm - 3.0 * J1 - J0) * m1 + 2.0 * (J1 - 2.0 * Jm + J0) * m2;
           const double discrete = static_cast<double>(rteOpacity(sigmaT, stepLength[rteDirectionPlane(e)])) * gathered[e];
           const double c = albedo * (exact - discrete);
-          correction[e * n + p] = static_cast<float>(c);
+          source.data[e * n + p] += static_cast<float>(c); // (the loop reads L_D only)
           maxC = std::max(maxC, std::fabs(c));
         }
       }
-  for (std::size_t v = 0; v < source.data.size(); ++v)
-    source.data[v] += correction[v];
   return maxQ > 0.0 ? maxC / maxQ : 0.0;
 }
 

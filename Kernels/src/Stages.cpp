@@ -138,14 +138,9 @@ void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opt
             rtePhaseWeightsToward(rteVec3(rel.x / r, rel.y / r, rel.z / r), gamma, lat.sx, lat.sy,
                                   lat.sz, weight);
           }
-          // the shares of the directions that can take a source (a vacuum point's half step
-          // from the boundary injects nothing) carry the whole power
-          float taken = 0.0f;
           for (int d = 0; d < RTE_NUM_DIRS; ++d)
-            taken += unit[d] > 0.0f ? weight[d] : 0.0f;
-          for (int d = 0; d < RTE_NUM_DIRS; ++d)
-            if (unit[d] > 0.0f && taken > 0.0f)
-              q[d] += scattered * weight[d] / taken / unit[d];
+            if (unit[d] > 0.0f)
+              q[d] += scattered * weight[d] / unit[d];
         }
         for (int d = 0; d < RTE_NUM_DIRS; ++d)
           source.data[d * n + p] = static_cast<float>(q[d]);
