@@ -64,7 +64,7 @@ function (rte_add_pvbatch_test name script)
     if (NOT RTE_XVFB_RUN)
       message(FATAL_ERROR "xvfb-run is needed for the rendering tests (apt install xvfb)")
     endif ()
-    set(cmd "${RTE_XVFB_RUN}" -a "${RTE_PVBATCH}")
+    set(cmd bash "${rte_python_dir}/xvfb_retry.sh" "${RTE_XVFB_RUN}" "${RTE_PVBATCH}")
   endif ()
   add_test(NAME "${name}"
     COMMAND ${cmd} "${rte_python_dir}/${script}" --plugin "$<TARGET_FILE:RadiativeTransfer>"
