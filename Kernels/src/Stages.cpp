@@ -221,17 +221,18 @@ Status RunInitialApproximation(Backend& backend, const Problem& problem,
   result.diffusionSeconds = 0.0;
   if (StoresWholeGrid(problem))
     return ApplyMediaGuess(problem, options, result, nullptr);
-  if (options.diffusionGuess && (options.bootstrap || options.guess == MediaGuess::Diffusion))
+  if (options.bootstrap || (options.diffusionGuess && options.guess == MediaGuess::Diffusion))
     result.guessNote = "the diffusion solve of a slab needs the ranks' communicator (ApplyMediaGuess): "
-                       "the analytic guess (eqs. 8-9) was used";
+                       "the analytic guess (eqs. 8-9) was used, and no bootstrap";
   return Status::Success();
 }
 
 Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions& options,
                        InitialApproximationResult& result, Communicator* communicator)
 {
-  const bool wantDiffusion = options.bootstrap || options.guess == MediaGuess::Diffusion;
-  if (!wantDiffusion || !options.diffusionGuess)
+  // the solve serves the guess (unless the guess is off: start from zero) and the bootstrap
+  const bool wantGuess = options.diffusionGuess && options.guess == MediaGuess::Diffusion;
+  if (!wantGuess && !options.bootstrap)
     return Status::Success();
   const RteLattice& lat = problem.lattice;
   const std::size_t n = problem.StoredPoints();
@@ -317,12 +318,21 @@ Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions
           diffusion.current[3 * p + c] = globalResult.current[3 * g + c];
       }
   }
-  DiffusionRadiance(problem, diffusion, result.mediaRadiance);
+  RadianceField diffusionRadiance;
+  DiffusionRadiance(problem, diffusion, diffusionRadiance);
   if (options.bootstrap)
   {
-    AddBootstrapCorrection(problem, result.mediaRadiance, result.source);
+    AddBootstrapCorrection(problem, diffusionRadiance, result.source);
     result.bootstrapped = true;
   }
+  if (!options.diffusionGuess)
+  {
+    // the bootstrap without a guess: the iteration starts from zero (the backend's guess is off)
+    result.diffusionIterations = diffusion.iterations;
+    result.diffusionSeconds = diffusion.seconds;
+    return Status::Success();
+  }
+  result.mediaRadiance = std::move(diffusionRadiance);
   result.guessUsed = MediaGuess::Diffusion;
   result.guessNote.clear();
   result.diffusionIterations = diffusion.iterations;

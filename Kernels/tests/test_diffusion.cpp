@@ -13,12 +13,15 @@
 //  7. errors: a grid split over ranks, and a solve stopped before its tolerance, fail with a
 //     message naming what happened.
 #include "Check.h"
+#include "rte/Backend.h"
 #include "rte/Diffusion.h"
 #include "rte/Stages.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <memory>
+#include <string>
 #include <vector>
 
 namespace
@@ -241,6 +244,26 @@ int main()
     std::printf("one slab: %s\n", st.message.c_str());
     RTE_CHECK(!st.Ok() && st.message.find("whole grid") != std::string::npos,
               "a slab reports '%s'", st.message.c_str());
+    // the bootstrap with the guess off: the source is corrected, the iteration starts from zero
+    {
+      std::string note;
+      std::unique_ptr<rte::Backend> cpu = rte::CreateBackend(rte::BackendKind::CPU, &note);
+      rte::Problem whole;
+      RTE_CHECK(rte::MakeProblem(rtetest::Cube(12, 1.0, 0.9), rte::Slab(), whole).Ok(), "MakeProblem");
+      rte::InitialApproximationOptions io;
+      io.diffusionGuess = false;
+      io.bootstrap = true;
+      rte::InitialApproximationResult ia;
+      st = rte::RunInitialApproximation(*cpu, whole, rte::BuildMarchField(whole), io, ia);
+      double largest = 0.0;
+      for (float v : ia.mediaRadiance.data)
+        largest = std::max(largest, static_cast<double>(std::fabs(v)));
+      std::printf("bootstrap without a guess: bootstrapped %d, largest guess value %g\n",
+                  ia.bootstrapped ? 1 : 0, largest);
+      RTE_CHECK(st.Ok() && ia.bootstrapped && largest == 0.0,
+                "bootstrap without a guess: %s, bootstrapped %d, guess up to %g", st.message.c_str(),
+                ia.bootstrapped ? 1 : 0, largest);
+    }
     rte::DiffusionOptions bad;
     bad.tolerance = -1.0;
     st = rte::SolveDiffusion(problem, source, bad, d);
