@@ -21,6 +21,7 @@ add_library(rteKernels STATIC
   src/Stages.cpp
   src/Collided.cpp
   src/Diffusion.cpp
+  src/Acceleration.cpp
   src/Scenes.cpp
   src/Pipeline.cpp
   src/Slabs.cpp

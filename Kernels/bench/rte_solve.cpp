@@ -33,6 +33,7 @@ int main(int argc, char** argv)
 {
   int dims[3] = { 0, 0, 0 };
   double light[3] = { 0, 0, 0 }, power = 1.0, spacing = 1.0, tolerance = 1e-5;
+  rte::IterationAcceleration acceleration = rte::IterationAcceleration::Auto;
   int iterations = 2000;
   bool bootstrap = false;
   int refine = 1, slabs = 1, haloPeriod = 1;
@@ -95,6 +96,18 @@ int main(int argc, char** argv)
     }
     else if (a == "--tolerance")
       need(1), tolerance = std::atof(argv[++i]);
+    else if (a == "--acceleration")
+    {
+      need(1);
+      const std::string aname = argv[++i];
+      if (aname != "off" && aname != "synthetic" && aname != "auto")
+      {
+        std::fprintf(stderr, "--acceleration is '%s': it must be off, synthetic or auto\n", aname.c_str());
+        return 2;
+      }
+      acceleration = aname == "off" ? rte::IterationAcceleration::Off
+        : (aname == "synthetic" ? rte::IterationAcceleration::Synthetic : rte::IterationAcceleration::Auto);
+    }
     else
     {
       std::fprintf(stderr, "unknown argument %s\n", a.c_str());
@@ -144,6 +157,7 @@ int main(int argc, char** argv)
   rte::PipelineOptions po;
   po.iteration.maxIterations = iterations;
   po.iteration.tolerance = tolerance;
+  po.iteration.acceleration = acceleration;
   po.initial.bootstrap = bootstrap;
   po.initial.guess = guess;
   if (slabs < 1 || haloPeriod < 1)
@@ -215,6 +229,9 @@ int main(int argc, char** argv)
   std::printf("%s: %d iterations (%s, residual %.2e), initial %.3f s, total %.3f s\n",
               description.c_str(), report.iterations, rte::StopReasonName(report.reason),
               report.residual, r.initialSeconds, seconds);
+  std::printf("acceleration: %s (%s), %d corrections, %d CG iterations, %.3f s\n",
+              rte::IterationAccelerationName(report.acceleration), report.accelerationNote.c_str(),
+              report.accelerationSolves, report.accelerationCgIterations, report.accelerationSeconds);
   if (!json.empty())
   {
     // with slabs, media_absorbed (the discrete bookkeeping) and media_escaped are one rank's guess's
@@ -223,6 +240,10 @@ int main(int argc, char** argv)
       << ", \"stop\": \"" << rte::StopReasonName(report.reason) << "\", \"residual\": "
       << report.residual << ", \"initial_seconds\": " << r.initialSeconds
       << ", \"iteration_seconds\": " << report.seconds << ", \"seconds\": " << seconds
+      << ", \"acceleration\": \"" << rte::IterationAccelerationName(report.acceleration)
+      << "\", \"acceleration_solves\": " << report.accelerationSolves
+      << ", \"acceleration_cg_iterations\": " << report.accelerationCgIterations
+      << ", \"acceleration_seconds\": " << report.accelerationSeconds
       << ", \"emitted\": " << b.emitted << ", \"direct_absorbed\": " << b.directAbsorbed
       << ", \"direct_scattered\": " << b.directScattered << ", \"direct_collided\": "
       << b.directCollided << ", \"media_absorbed\": " << b.mediaAbsorbed

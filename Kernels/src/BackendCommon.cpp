@@ -60,4 +60,44 @@ Status CheckAllocation(const Backend& backend, const char* what, std::size_t byt
   return Status::Success();
 }
 
+Status IterationSession::MeanRadiance(std::vector<float>& mean)
+{
+  RadianceField field;
+  Status st = this->Download(field);
+  if (!st)
+    return st;
+  mean.assign(field.points, 0.0f);
+  for (std::size_t p = 0; p < field.points; ++p)
+  {
+    float s = 0.0f;
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+      s += field.data[d * field.points + p];
+    mean[p] = s * (1.0f / RTE_NUM_DIRS);
+  }
+  return Status::Success();
+}
+
+Status IterationSession::AddIsotropic(const std::vector<float>& correction)
+{
+  std::vector<float> values;
+  Status st = this->ReadLayer(0, values);
+  if (!st)
+    return st;
+  const std::size_t layer = values.size() / RTE_NUM_DIRS;
+  if (layer == 0 || correction.size() % layer != 0)
+    return Status::Error(ErrorCode::InvalidState, "isotropic correction has the wrong size");
+  const int layers = static_cast<int>(correction.size() / layer);
+  for (int k = 0; k < layers; ++k)
+  {
+    if (k > 0 && !(st = this->ReadLayer(k, values)))
+      return st;
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+      for (std::size_t q = 0; q < layer; ++q)
+        values[d * layer + q] += correction[static_cast<std::size_t>(k) * layer + q];
+    if (!(st = this->WriteLayer(k, values)))
+      return st;
+  }
+  return Status::Success();
+}
+
 } // namespace rte

@@ -1,5 +1,6 @@
 #include "rte/Stages.h"
 
+#include "rte/Acceleration.h"
 #include "rte/Collided.h"
 #include "rte/Diffusion.h"
 #include "rte/Physics.h"
@@ -227,6 +228,59 @@ Status RunInitialApproximation(Backend& backend, const Problem& problem,
   return Status::Success();
 }
 
+namespace
+{
+// The medium (sigma_t, albedo, g) of the whole grid on every rank of a distributed run: each rank
+// fills its owned layers, the sum over ranks is the whole field (8 bytes per grid point and
+// field). `extra` (one value per stored point, optional) is gathered the same way.
+Status GatherWholeProblem(const Problem& problem, Communicator& communicator,
+                          const std::vector<float>* extra, Problem& global,
+                          std::vector<double>* extraGlobal)
+{
+  const RteLattice& lat = problem.lattice;
+  const std::size_t layer = problem.LayerPoints();
+  const int nzAll = problem.grid.dims[2];
+  const std::size_t all = layer * static_cast<std::size_t>(nzAll);
+  const std::size_t count = extra ? 4 : 3;
+  if (count * all > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+    return Status::Error(ErrorCode::OutOfMemory, "gathering the medium takes " +
+      std::to_string(count) + " x " + std::to_string(all) +
+      " values, more than one exchange carries (2^31)");
+  std::vector<double> fields(count * all, 0.0);
+  for (int k = lat.kBegin; k < lat.kEnd; ++k)
+    for (std::size_t q = 0; q < layer; ++q)
+    {
+      const std::size_t p = static_cast<std::size_t>(k) * layer + q;
+      const std::size_t g = static_cast<std::size_t>(k + lat.kGlobal) * layer + q;
+      fields[g] = problem.extinction[p];
+      fields[all + g] = problem.albedo[p];
+      fields[2 * all + g] = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
+      if (extra)
+        fields[3 * all + g] = (*extra)[p];
+    }
+  if (!communicator.AllReduceSum(fields.data(), static_cast<int>(fields.size())))
+    return Status::Error(ErrorCode::CommunicationError, "gathering the medium of the whole grid failed");
+  global = problem;
+  global.lattice.nz = nzAll;
+  global.lattice.kBegin = 0;
+  global.lattice.kEnd = nzAll;
+  global.lattice.kGlobal = 0;
+  global.extinction.assign(all, 0.0f);
+  global.albedo.assign(all, 0.0f);
+  global.anisotropy.assign(all, 0.0f);
+  global.uniformAnisotropy = false;
+  for (std::size_t g = 0; g < all; ++g)
+  {
+    global.extinction[g] = static_cast<float>(fields[g]);
+    global.albedo[g] = static_cast<float>(fields[all + g]);
+    global.anisotropy[g] = static_cast<float>(fields[2 * all + g]);
+  }
+  if (extra && extraGlobal)
+    extraGlobal->assign(fields.begin() + 3 * all, fields.end());
+  return Status::Success();
+}
+} // namespace
+
 Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions& options,
                        InitialApproximationResult& result, Communicator* communicator)
 {
@@ -261,50 +315,17 @@ Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions
   }
   else
   {
-    // gather sigma_t, albedo, g and the source of the whole grid on every rank: each rank
-    // fills its owned layers, the sum over ranks is the whole field
-    const std::size_t layer = problem.LayerPoints();
-    const int nzAll = problem.grid.dims[2];
-    const std::size_t all = layer * static_cast<std::size_t>(nzAll);
-    if (4 * all > static_cast<std::size_t>(std::numeric_limits<int>::max()))
-      return Status::Error(ErrorCode::OutOfMemory, "the distributed diffusion solve gathers 4 x " +
-        std::to_string(all) + " values, more than one exchange carries (2^31)");
-    std::vector<double> fields(4 * all, 0.0);
-    for (int k = lat.kBegin; k < lat.kEnd; ++k)
-      for (std::size_t q = 0; q < layer; ++q)
-      {
-        const std::size_t p = static_cast<std::size_t>(k) * layer + q;
-        const std::size_t g = static_cast<std::size_t>(k + lat.kGlobal) * layer + q;
-        fields[g] = problem.extinction[p];
-        fields[all + g] = problem.albedo[p];
-        fields[2 * all + g] = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
-        fields[3 * all + g] = result.scatteredPower[p];
-      }
-    if (!communicator->AllReduceSum(fields.data(), static_cast<int>(fields.size())))
-      return Status::Error(ErrorCode::CommunicationError, "gathering the medium for the diffusion solve failed");
-    Problem global = problem;
-    global.lattice.nz = nzAll;
-    global.lattice.kBegin = 0;
-    global.lattice.kEnd = nzAll;
-    global.lattice.kGlobal = 0;
-    global.extinction.assign(all, 0.0f);
-    global.albedo.assign(all, 0.0f);
-    global.anisotropy.assign(all, 0.0f);
-    global.uniformAnisotropy = false;
-    for (std::size_t g = 0; g < all; ++g)
-    {
-      global.extinction[g] = static_cast<float>(fields[g]);
-      global.albedo[g] = static_cast<float>(fields[all + g]);
-      global.anisotropy[g] = static_cast<float>(fields[2 * all + g]);
-    }
-    std::vector<double> source(fields.begin() + 3 * all, fields.end());
-    fields.clear();
-    fields.shrink_to_fit();
+    Problem global;
+    std::vector<double> source;
+    st = GatherWholeProblem(problem, *communicator, &result.scatteredPower, global, &source);
+    if (!st)
+      return st;
     DiffusionResult globalResult;
     st = SolveDiffusion(global, source, DiffusionOptions(), globalResult);
     if (!st)
       return st;
     // this rank's stored layers (owned and ghosts)
+    const std::size_t layer = problem.LayerPoints();
     diffusion = globalResult;
     diffusion.fluence.assign(n, 0.0f);
     diffusion.current.assign(3 * n, 0.0f);
@@ -396,6 +417,116 @@ Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceF
     return st;
   }
   const RteLattice& lat = problem.lattice;
+  // The synthetic acceleration: the same decision on every rank, and every rank builds the
+  // operator of the whole grid (gathered) and repeats the solve, as the diffusion guess does.
+  std::unique_ptr<SyntheticAcceleration> accel;
+  if (options.acceleration != IterationAcceleration::Off && options.maxIterations > 0)
+  {
+    const Clock::time_point ta = Clock::now();
+    bool want = options.acceleration == IterationAcceleration::Synthetic || backend.OnHostCpu();
+    if (distributed)
+      want = communicator->AllAgree(want);
+    if (!want)
+    {
+      report.accelerationNote = "Auto: off on " + backend.Description() +
+        " (the correction is solved on the host and would read the scalar moment back every sweep;"
+        " choose Acceleration = Diffusion synthetic to force it)";
+    }
+    else
+    {
+      Problem gathered;
+      const Problem* whole = &problem;
+      if (distributed)
+      {
+        st = GatherWholeProblem(problem, *communicator, nullptr, gathered, nullptr);
+        whole = &gathered;
+      }
+      if (st)
+        st = SyntheticAcceleration::Create(*whole, options.quadrature, 0, accel);
+      if (distributed && !communicator->AllAgree(st.Ok()) && st)
+        st = Status::Error(ErrorCode::CommunicationError,
+          "the synthetic acceleration failed on another rank (see that rank's message)");
+      if (!st)
+        return st;
+      report.acceleratedFraction = accel->ActiveFraction();
+      std::ostringstream note;
+      note.precision(3);
+      note << 100.0 * accel->ActiveFraction() << " % of the medium's points are thick and scattering"
+           << " enough for the correction (opacity x albedo >= " << kSyntheticMinScatteringOpacity << ")";
+      if (options.acceleration == IterationAcceleration::Auto &&
+          accel->ActiveFraction() < kSyntheticMinActiveFraction)
+      {
+        report.accelerationNote = "Auto: off, " + note.str();
+        accel.reset();
+      }
+      else if (accel->ActivePoints() == 0)
+      {
+        report.accelerationNote = "no point gets the correction: " + note.str();
+        accel.reset();
+      }
+      else
+      {
+        report.acceleration = IterationAcceleration::Synthetic;
+        report.accelerationNote = (options.acceleration == IterationAcceleration::Auto ? "Auto: on, " : "") + note.str();
+      }
+    }
+    report.accelerationSeconds += Since(ta);
+  }
+  std::vector<float> meanBefore, meanAfter, correctionStored, correctionGlobal;
+  std::vector<double> meanChange;
+  bool haveMeanBefore = false;
+  // One correction after sweep `it`: r = the sweep's mean change on the owned points, gathered
+  // over the ranks (with every rank's failure flag), c = A^-1 r - r added to every direction.
+  auto accelerate = [&](bool failedHere) -> Status {
+    const Clock::time_point ta = Clock::now();
+    const std::size_t layer = problem.LayerPoints();
+    const std::size_t all = accel->Points();
+    Status s = failedHere ? Status::Error(ErrorCode::BackendError, "a sweep failed") : Status::Success();
+    if (s)
+      s = session->MeanRadiance(meanAfter);
+    meanChange.assign(all + 1, 0.0);
+    if (s)
+      for (int k = lat.kBegin; k < lat.kEnd; ++k)
+        for (std::size_t q = 0; q < layer; ++q)
+        {
+          const std::size_t p = static_cast<std::size_t>(k) * layer + q;
+          meanChange[static_cast<std::size_t>(k + lat.kGlobal) * layer + q] =
+            static_cast<double>(meanAfter[p]) - meanBefore[p];
+        }
+    meanChange[all] = s ? 0.0 : 1.0;
+    if (distributed)
+    {
+      const Clock::time_point tc = Clock::now();
+      if (!communicator->AllReduceSum(meanChange.data(), static_cast<int>(meanChange.size())))
+        return Status::Error(ErrorCode::CommunicationError, "the acceleration's gather failed");
+      report.communicationSeconds += Since(tc);
+    }
+    if (meanChange[all] > 0.0)
+      return s ? Status::Error(ErrorCode::CommunicationError,
+                   "FCCIteration failed on another rank (see that rank's message)")
+               : s;
+    meanChange.resize(all);
+    int cg = 0;
+    s = accel->Correct(meanChange, correctionGlobal, &cg);
+    if (!s)
+      return s; // the same outcome on every rank: the same data
+    correctionStored.assign(problem.StoredPoints(), 0.0f);
+    for (int k = 0; k < lat.nz; ++k)
+      for (std::size_t q = 0; q < layer; ++q)
+        correctionStored[static_cast<std::size_t>(k) * layer + q] =
+          correctionGlobal[static_cast<std::size_t>(k + lat.kGlobal) * layer + q];
+    s = session->AddIsotropic(correctionStored);
+    // the mean the next sweep starts from, when it is the next one accelerated
+    meanBefore.swap(meanAfter);
+    for (std::size_t p = 0; p < meanBefore.size(); ++p)
+      meanBefore[p] += correctionStored[p];
+    haveMeanBefore = true;
+    ++report.accelerationSolves;
+    report.accelerationCgIterations += cg;
+    report.accelerationSeconds += Since(ta);
+    return s;
+  };
+
   const bool hasLower = lat.kBegin > 0;
   const bool hasUpper = lat.kEnd < lat.nz;
   const bool owns = lat.kEnd > lat.kBegin;
@@ -456,7 +587,27 @@ Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceF
                                      : options.residualInterval;
     const bool wantResidual = (it % interval == 0) || it == options.maxIterations;
     ResidualNorms norms;
-    st = session->Iterate(1, wantResidual ? &norms : nullptr);
+    // accelerated: every sweep on one rank, the last sweep before each halo exchange on slabs
+    // (and only while the residual is above the float precision floor of the correction,
+    // kSyntheticResidualFloor: below it plain sweeps go on)
+    const bool accelerateHere = accel && (!distributed || it % options.haloExchangePeriod == 0) &&
+      (report.history.empty() || report.history.back().residual > kSyntheticResidualFloor);
+    if (accelerateHere && !haveMeanBefore)
+    {
+      const Clock::time_point ta = Clock::now();
+      st = session->MeanRadiance(meanBefore);
+      report.accelerationSeconds += Since(ta);
+    }
+    if (st)
+      st = session->Iterate(1, wantResidual ? &norms : nullptr);
+    haveMeanBefore = false;
+    if (accelerateHere)
+    {
+      const Status sa = accelerate(!st.Ok());
+      if (!sa)
+        return st ? sa : st; // every rank leaves here; a rank whose sweep failed says why
+      rec.accelerated = true;
+    }
     bool abortHere = !st.Ok();
     report.iterations = it;
     if (!abortHere && progress && !progress(static_cast<double>(it) / options.maxIterations))

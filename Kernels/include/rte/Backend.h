@@ -92,6 +92,13 @@ public:
   // One storage layer (12 x nx*ny floats, direction-major) for halo exchange.
   virtual Status ReadLayer(int storageLayer, std::vector<float>& values) = 0;
   virtual Status WriteLayer(int storageLayer, const std::vector<float>& values) = 0;
+  // The mean over the 12 directions of the current radiance per stored point (the scalar
+  // moment the synthetic acceleration works on, rte/Acceleration.h). The default reads every
+  // layer through ReadLayer; a backend may do it in place.
+  virtual Status MeanRadiance(std::vector<float>& mean);
+  // Add correction[p] to every direction of the current radiance at each stored point
+  // (ghost layers included). The default goes through ReadLayer / WriteLayer.
+  virtual Status AddIsotropic(const std::vector<float>& correction);
 };
 
 struct RenderInputs

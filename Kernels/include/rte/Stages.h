@@ -6,6 +6,7 @@
 //   VolumeRender         : ray casting with alpha blending towards the eye
 #pragma once
 
+#include "rte/Acceleration.h"
 #include "rte/Backend.h"
 #include "rte/Problem.h"
 #include "rte/Status.h"
@@ -83,6 +84,9 @@ struct IterationOptions
   int haloExchangePeriod = 1;   // K: exchange boundary layers every K iterations
   int residualInterval = 1;     // compute the residual every this many iterations
   InScatterQuadrature quadrature = InScatterQuadrature::Midpoint;
+  // Diffusion synthetic acceleration (rte/Acceleration.h). Auto: on when the backend runs on the
+  // host's CPU and at least 1% of the medium is thick and scattering enough to gain from it.
+  IterationAcceleration acceleration = IterationAcceleration::Auto;
 };
 
 enum class StopReason
@@ -107,6 +111,7 @@ struct ConvergenceRecord
   // rho the observed contraction per iteration (the a-posteriori bound of a contraction with
   // that rate); -1 until rho has settled (changes by less than 1% between residuals) below 1.
   double iterationError = -1.0;
+  bool accelerated = false;   // the synthetic acceleration corrected this iteration's result
 };
 
 struct IterationReport
@@ -117,6 +122,12 @@ struct IterationReport
   double seconds = 0.0;
   double communicationSeconds = 0.0;
   std::vector<ConvergenceRecord> history;
+  IterationAcceleration acceleration = IterationAcceleration::Off; // what ran (never Auto)
+  std::string accelerationNote;       // what Auto decided and why
+  double acceleratedFraction = 0.0;   // of the medium's points, those that get the correction
+  int accelerationSolves = 0;         // corrections applied
+  int accelerationCgIterations = 0;   // conjugate-gradient iterations over all corrections
+  double accelerationSeconds = 0.0;   // set-up, solves and moment transfers (inside seconds)
 };
 
 // Iterate starting from `radiance` (the guess, stored points); on return `radiance` holds the

@@ -370,6 +370,39 @@ public:
     return Status::Success();
   }
 
+  Status MeanRadiance(std::vector<float>& mean) override
+  {
+    mean.assign(this->Points, 0.0f);
+    this->Pool.ParallelFor(this->Points, 16384, [&](std::size_t b0, std::size_t b1, int) {
+      for (int d = 0; d < RTE_NUM_DIRS; ++d)
+      {
+        const float* from = this->Cur + d * this->Stride;
+        for (std::size_t p = b0; p < b1; ++p)
+          mean[p] += from[p];
+      }
+      for (std::size_t p = b0; p < b1; ++p)
+        mean[p] *= 1.0f / RTE_NUM_DIRS;
+    });
+    return Status::Success();
+  }
+
+  Status AddIsotropic(const std::vector<float>& correction) override
+  {
+    if (correction.size() != this->Points)
+    {
+      return Status::Error(ErrorCode::InvalidState, "isotropic correction has the wrong size");
+    }
+    this->Pool.ParallelFor(this->Points, 16384, [&](std::size_t b0, std::size_t b1, int) {
+      for (int d = 0; d < RTE_NUM_DIRS; ++d)
+      {
+        float* to = this->Cur + d * this->Stride;
+        for (std::size_t p = b0; p < b1; ++p)
+          to[p] += correction[p];
+      }
+    });
+    return Status::Success();
+  }
+
 private:
   void Sweep(ResidualNorms* residual)
   {

@@ -1,0 +1,102 @@
+// rte/Acceleration.h -- diffusion synthetic acceleration (DSA) of the FCC iteration (issue 14).
+//
+// The Jacobi iteration of eq. 10 moves light one lattice step per sweep and loses only
+// (1 - albedo) per collision, so in thick, highly scattering media its slowest error modes are
+// nearly isotropic and smooth, with a contraction close to 1 (649 sweeps at albedo 0.99 on 64^3).
+// After a sweep, the isotropic part of the change r = mean_d (L_after - L_before) is the
+// residual of those modes. On them the sweep acts as lambda(k) = 1 - A(k), with
+//     A = sigma_L - div D_L grad           (per sweep, in lattice-index units)
+// the lattice's OWN diffusion operator, derived from the plane-wave symbol of the update
+// (second-order perturbation of its slowest eigenvalue about k = 0):
+//     sigma_L = alpha (1 - a),
+//     D_L = 2/3 { (1 - alpha)/2 + alpha a beta/2
+//                 + [(1 - alpha) + alpha a beta] [(1 - alpha) + alpha a beta g] / (alpha a (1 - g)) },
+// alpha the opacity of one lattice step, a the albedo, g the mean cosine of the discrete kernel
+// (rte/PhaseTable.h keeps it equal to the Henyey-Greenstein g), beta = 1/2 for the midpoint
+// quadrature and 1 for the upstream one. It is NOT the physical diffusion coefficient
+// 1 / (3 sigma_t'): at sigma_t h = 5, a = 0.99 the lattice diffuses 12x further (squared
+// diffusion length) than the medium does; an acceleration built on the physical operator
+// stalls (the issue's prototype: rate 0.9 late in the run). The operator is discretised on the
+// 12 FCC neighbours, not on the 7-point stencil: the lattice directions never change the parity
+// of i + j + k, so the grid holds two independent FCC sub-lattices, and a 7-point operator would
+// treat their difference (a perfectly slow mode) as the roughest one and never correct it
+// (measured: no gain for a point source, which lights one sub-lattice).
+//
+// The correction: the error left after the sweep is lambda / (1 - lambda) r on those modes, so
+//     c = A^-1 r - r,   L_e += c   for every direction e.
+// It is applied only in cells where the slow modes are diffusive: alpha a >= 0.3
+// (kSyntheticMinScatteringOpacity); elsewhere (thin media, voids, absorbers) the isotropic change
+// is not a slow mode, the correction would slow the iteration down (measured: 165 instead of 96
+// sweeps at sigma_t h = 0.2), and those cells get none (they are Dirichlet cells of A).
+// A is symmetric positive definite; it is solved to a loose relative tolerance (1e-3: the next
+// sweep corrects what is left) by conjugate gradients preconditioned by an aggregation multigrid
+// V-cycle that keeps the two sub-lattices apart on every level.
+#pragma once
+
+#include "rte/Backend.h"
+#include "rte/Problem.h"
+#include "rte/Status.h"
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace rte
+{
+
+// FCCIteration's Acceleration property.
+enum class IterationAcceleration
+{
+  Off = 0,       // plain Jacobi sweeps (the paper's iteration)
+  Synthetic = 1, // diffusion synthetic acceleration after every sweep (on slabs: after the
+                 // last sweep before each halo exchange)
+  Auto = 2       // Synthetic where it pays (see ChooseAcceleration), else Off
+};
+const char* IterationAccelerationName(IterationAcceleration a);
+
+// The cells that get the correction: alpha a at or above this.
+constexpr double kSyntheticMinScatteringOpacity = 0.3;
+// Auto turns the acceleration on when at least this fraction of the medium's points (sigma_t > 0)
+// get the correction and the backend runs on the host's CPU (the GPU backends read the scalar
+// moment back and write the correction per accelerated sweep: issue 14 leaves that open).
+constexpr double kSyntheticMinActiveFraction = 0.01;
+
+// Below this relative residual the correction stops and plain sweeps go on: the correction is
+// computed from a float radiance, and its amplification of the change (up to 1 / (1 - albedo))
+// puts a floor of about 5e-8 under the accelerated residual (measured at albedo 1 on 48^3).
+constexpr double kSyntheticResidualFloor = 1e-7;
+
+// The lattice diffusion coefficient D_L above (lattice-index units per sweep) for one cell.
+double LatticeDiffusionCoefficient(double alpha, double albedo, double g, bool midpoint);
+
+class SyntheticAcceleration
+{
+public:
+  ~SyntheticAcceleration();
+  // Build the operator and its multigrid for `wholeGrid` (a problem that stores the whole grid:
+  // distributed runs pass the gathered medium). threads <= 0: RTE_NUM_THREADS or hardware.
+  static Status Create(const Problem& wholeGrid, InScatterQuadrature quadrature, int threads,
+                       std::unique_ptr<SyntheticAcceleration>& out);
+  // Points that get the correction, and their fraction of the points with sigma_t > 0.
+  std::size_t ActivePoints() const;
+  double ActiveFraction() const;
+  std::size_t Points() const;
+  // The correction c per grid point from the mean change r of one sweep per grid point (both
+  // whole grid; 0 is returned where a point gets no correction). Returns the conjugate-gradient
+  // iterations through `iterations`.
+  Status Correct(const std::vector<double>& meanChange, std::vector<float>& correction,
+                 int* iterations);
+  double SetupSeconds() const;
+  // The solve of A c' = r: conjugate gradients preconditioned by the V-cycle, to this relative
+  // residual or this many iterations. One iteration (one V-cycle, scaled) is the default: on 64^3
+  // at albedo 0.99 the outer iteration count is the same (17) with 1, 2 or 4, and 1 costs the least.
+  double Tolerance = 1e-2;
+  int MaxIterations = 1;
+
+private:
+  SyntheticAcceleration();
+  struct Impl;
+  std::unique_ptr<Impl> P;
+};
+
+} // namespace rte

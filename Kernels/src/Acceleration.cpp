@@ -1,0 +1,704 @@
+// Diffusion synthetic acceleration of the FCC iteration (rte/Acceleration.h).
+#include "rte/Acceleration.h"
+
+#include "cpu/ThreadPool.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <sstream>
+#include <thread>
+
+namespace rte
+{
+
+const char* IterationAccelerationName(IterationAcceleration a)
+{
+  switch (a)
+  {
+    case IterationAcceleration::Off:
+      return "Off";
+    case IterationAcceleration::Synthetic:
+      return "Diffusion synthetic";
+    case IterationAcceleration::Auto:
+      return "Auto";
+  }
+  return "?";
+}
+
+double LatticeDiffusionCoefficient(double alpha, double albedo, double g, bool midpoint)
+{
+  const double beta = midpoint ? 0.5 : 1.0;
+  const double s = alpha * albedo;
+  const double t = 1.0 - alpha;
+  const double oneMinusG = std::max(1.0 - g, 1e-3);
+  return (2.0 / 3.0) *
+    (0.5 * t + 0.5 * s * beta + (t + s * beta) * (t + s * beta * g) / (std::max(s, 1e-12) * oneMinusG));
+}
+
+namespace
+{
+
+int Threads(int requested)
+{
+  if (requested > 0)
+    return requested;
+  if (const char* env = std::getenv("RTE_NUM_THREADS"))
+  {
+    const int n = std::atoi(env);
+    if (n > 0)
+      return n;
+  }
+  const unsigned hw = std::thread::hardware_concurrency();
+  return hw > 0 ? static_cast<int>(hw) : 1;
+}
+
+// A symmetric M-matrix A x = sum_j G_ij (x_i - x_j) + m_i x_i in compressed rows: the
+// off-diagonal conductances G_ij > 0 and the diagonal sum_j G_ij + m_i.
+struct Level
+{
+  std::size_t n = 0;
+  std::vector<std::int64_t> rowStart;
+  std::vector<std::int32_t> col;
+  std::vector<float> cond;
+  std::vector<double> diag;
+  // the node's place for the next coarsening: sub-lattice s and coarse-grid cell (I, J, K)
+  std::vector<std::int32_t> s, I, J, K;
+  int dims[3] = { 0, 0, 0 };
+  std::vector<std::int32_t> aggregate; // node -> node of the next level
+  std::vector<double> x, b, r;
+
+  void Apply(ThreadPool& pool, const std::vector<double>& in, std::vector<double>& out) const
+  {
+    auto rows = [&](std::size_t r0, std::size_t r1, int) {
+      for (std::size_t i = r0; i < r1; ++i)
+      {
+        double v = this->diag[i] * in[i];
+        for (std::int64_t e = this->rowStart[i]; e < this->rowStart[i + 1]; ++e)
+          v -= this->cond[e] * in[this->col[e]];
+        out[i] = v;
+      }
+    };
+    if (this->n < 32768)
+      rows(0, this->n, 0);
+    else
+      pool.ParallelFor(this->n, 8192, rows);
+  }
+};
+
+// Level 0 on the grid itself: the 12-neighbour operator with the conductance of each lattice
+// step stored once, at its lower end (directions 2m and 2m + 1 are opposite: G[m][p] belongs to
+// the step from p along direction 2m). Points without the correction are decoupled identity rows.
+// Every field of this level is a float array with a zero guard of Guard values on both sides,
+// and a conductance is 0 wherever the step leaves the grid, so the loops need no bounds tests
+// (and vectorise).
+struct Padded
+{
+  std::vector<float> store;
+  float* v = nullptr;
+  void Assign(std::size_t n, std::size_t guard, float value = 0.0f)
+  {
+    this->store.assign(n + 2 * guard, 0.0f);
+    this->v = this->store.data() + guard;
+    std::fill(this->v, this->v + n, value);
+  }
+};
+
+struct Stencil
+{
+  int nx = 0, ny = 0, nz = 0;
+  std::size_t n = 0, guard = 0;
+  Padded G[RTE_NUM_DIRS / 2];
+  Padded diag; // 1 where no correction
+  int off[RTE_NUM_DIRS / 2][3];
+  long step[RTE_NUM_DIRS / 2];
+  Padded x, b, r;
+
+  void Apply(ThreadPool& pool, const float* in, float* out) const
+  {
+    pool.ParallelFor(this->n, 16384, [&](std::size_t b0, std::size_t b1, int) {
+      const float* d = this->diag.v;
+      for (std::size_t p = b0; p < b1; ++p)
+        out[p] = d[p] * in[p];
+      for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
+      {
+        const float* g = this->G[m].v;
+        const long s = this->step[m];
+        for (std::size_t p = b0; p < b1; ++p)
+          out[p] -= g[p] * in[p + s] + g[p - s] * in[p - s];
+      }
+    });
+  }
+};
+
+// Aggregate 2 x 2 x 2 cells of each sub-lattice into one coarse node; a coarse conductance is
+// half the sum of the fine ones between the two aggregates (as the diffusion solve's multigrid
+// does, rte/Diffusion.h), a coarse node keeps the sum of its fine nodes' absorption.
+Level Coarsen(Level& f)
+{
+  Level c;
+  c.dims[0] = (f.dims[0] + 1) / 2;
+  c.dims[1] = (f.dims[1] + 1) / 2;
+  c.dims[2] = (f.dims[2] + 1) / 2;
+  const std::size_t cells = static_cast<std::size_t>(c.dims[0]) * c.dims[1] * c.dims[2];
+  std::vector<std::int32_t> id(2 * cells, -1);
+  f.aggregate.assign(f.n, -1);
+  for (std::size_t i = 0; i < f.n; ++i)
+  {
+    const std::size_t key =
+      ((static_cast<std::size_t>(f.s[i]) * c.dims[2] + f.K[i] / 2) * c.dims[1] + f.J[i] / 2) * c.dims[0] +
+      f.I[i] / 2;
+    if (id[key] < 0)
+    {
+      id[key] = static_cast<std::int32_t>(c.n++);
+      c.s.push_back(f.s[i]);
+      c.I.push_back(f.I[i] / 2);
+      c.J.push_back(f.J[i] / 2);
+      c.K.push_back(f.K[i] / 2);
+    }
+    f.aggregate[i] = id[key];
+  }
+  // members of each aggregate (counting sort)
+  std::vector<std::int64_t> start(c.n + 1, 0);
+  for (std::size_t i = 0; i < f.n; ++i)
+    ++start[f.aggregate[i] + 1];
+  for (std::size_t a = 0; a < c.n; ++a)
+    start[a + 1] += start[a];
+  std::vector<std::int32_t> members(f.n);
+  {
+    std::vector<std::int64_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < f.n; ++i)
+      members[fill[f.aggregate[i]]++] = static_cast<std::int32_t>(i);
+  }
+  c.rowStart.assign(c.n + 1, 0);
+  c.diag.assign(c.n, 0.0);
+  std::vector<std::pair<std::int32_t, double>> row;
+  for (std::size_t a = 0; a < c.n; ++a)
+  {
+    row.clear();
+    double absorption = 0.0;
+    for (std::int64_t m = start[a]; m < start[a + 1]; ++m)
+    {
+      const std::int32_t i = members[m];
+      double sumG = 0.0;
+      for (std::int64_t e = f.rowStart[i]; e < f.rowStart[i + 1]; ++e)
+      {
+        sumG += f.cond[e];
+        const std::int32_t b = f.aggregate[f.col[e]];
+        if (b == static_cast<std::int32_t>(a))
+          continue;
+        auto it = std::find_if(row.begin(), row.end(),
+                               [b](const std::pair<std::int32_t, double>& v) { return v.first == b; });
+        if (it == row.end())
+          row.emplace_back(b, 0.5 * f.cond[e]);
+        else
+          it->second += 0.5 * f.cond[e];
+      }
+      absorption += f.diag[i] - sumG;
+    }
+    std::sort(row.begin(), row.end());
+    double sumC = 0.0;
+    for (const auto& v : row)
+    {
+      c.col.push_back(v.first);
+      c.cond.push_back(static_cast<float>(v.second));
+      sumC += static_cast<float>(v.second);
+    }
+    c.rowStart[a + 1] = static_cast<std::int64_t>(c.col.size());
+    c.diag[a] = sumC + std::max(absorption, 0.0);
+  }
+  return c;
+}
+
+
+// The first coarse level from the stencil: 2 x 2 x 2 cells of each sub-lattice per node.
+Level CoarsenStencil(const Stencil& f, const std::vector<std::uint8_t>& active,
+                     std::vector<std::int32_t>& aggregate)
+{
+  Level c;
+  c.dims[0] = (f.nx + 1) / 2;
+  c.dims[1] = (f.ny + 1) / 2;
+  c.dims[2] = (f.nz + 1) / 2;
+  const std::size_t cells = static_cast<std::size_t>(c.dims[0]) * c.dims[1] * c.dims[2];
+  std::vector<std::int32_t> id(2 * cells, -1);
+  aggregate.assign(f.n, -1);
+  for (int k = 0; k < f.nz; ++k)
+    for (int j = 0; j < f.ny; ++j)
+      for (int i = 0; i < f.nx; ++i)
+      {
+        const std::size_t p = (static_cast<std::size_t>(k) * f.ny + j) * f.nx + i;
+        if (!active[p])
+          continue;
+        const int sub = (i + j + k) & 1;
+        const std::size_t key =
+          ((static_cast<std::size_t>(sub) * c.dims[2] + k / 2) * c.dims[1] + j / 2) * c.dims[0] + i / 2;
+        if (id[key] < 0)
+        {
+          id[key] = static_cast<std::int32_t>(c.n++);
+          c.s.push_back(sub);
+          c.I.push_back(i / 2);
+          c.J.push_back(j / 2);
+          c.K.push_back(k / 2);
+        }
+        aggregate[p] = id[key];
+      }
+  // the coarse rows, one aggregate at a time from its members
+  std::vector<std::int64_t> start(c.n + 1, 0);
+  for (std::size_t p = 0; p < f.n; ++p)
+    if (aggregate[p] >= 0)
+      ++start[aggregate[p] + 1];
+  for (std::size_t a = 0; a < c.n; ++a)
+    start[a + 1] += start[a];
+  std::vector<std::int64_t> members(static_cast<std::size_t>(start[c.n]));
+  {
+    std::vector<std::int64_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t p = 0; p < f.n; ++p)
+      if (aggregate[p] >= 0)
+        members[fill[aggregate[p]]++] = static_cast<std::int64_t>(p);
+  }
+  c.rowStart.assign(c.n + 1, 0);
+  c.diag.assign(c.n, 0.0);
+  std::vector<std::pair<std::int32_t, double>> row;
+  const std::size_t layer = static_cast<std::size_t>(f.nx) * f.ny;
+  for (std::size_t a = 0; a < c.n; ++a)
+  {
+    row.clear();
+    double absorption = 0.0;
+    for (std::int64_t mIndex = start[a]; mIndex < start[a + 1]; ++mIndex)
+    {
+      const std::size_t p = static_cast<std::size_t>(members[mIndex]);
+      const int i = static_cast<int>(p % f.nx), j = static_cast<int>((p / f.nx) % f.ny),
+                k = static_cast<int>(p / layer);
+      double sumG = 0.0;
+      for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
+        for (int side = 0; side < 2; ++side)
+        {
+          const int sg = side ? -1 : 1;
+          const int qi = i + sg * f.off[m][0], qj = j + sg * f.off[m][1], qk = k + sg * f.off[m][2];
+          if (qi < 0 || qi >= f.nx || qj < 0 || qj >= f.ny || qk < 0 || qk >= f.nz)
+            continue;
+          const std::size_t q = side ? p - f.step[m] : p + f.step[m];
+          const double G = side ? f.G[m].v[q] : f.G[m].v[p];
+          if (!(G > 0.0))
+            continue;
+          sumG += G;
+          const std::int32_t b = aggregate[q];
+          if (b == static_cast<std::int32_t>(a) || b < 0)
+            continue;
+          auto it = std::find_if(row.begin(), row.end(),
+                                 [b](const std::pair<std::int32_t, double>& v) { return v.first == b; });
+          if (it == row.end())
+            row.emplace_back(b, 0.5 * G);
+          else
+            it->second += 0.5 * G;
+        }
+      absorption += f.diag.v[p] - sumG;
+    }
+    std::sort(row.begin(), row.end());
+    double sumC = 0.0;
+    for (const auto& v : row)
+    {
+      c.col.push_back(v.first);
+      c.cond.push_back(static_cast<float>(v.second));
+      sumC += static_cast<float>(v.second);
+    }
+    c.rowStart[a + 1] = static_cast<std::int64_t>(c.col.size());
+    c.diag[a] = sumC + std::max(absorption, 0.0);
+  }
+  return c;
+}
+
+void Smooth(ThreadPool& pool, Stencil& L, int sweeps)
+{
+  const float omega = 0.7f;
+  for (int s = 0; s < sweeps; ++s)
+  {
+    L.Apply(pool, L.x.v, L.r.v);
+    float* x = L.x.v;
+    const float* b = L.b.v;
+    const float* r = L.r.v;
+    const float* d = L.diag.v;
+    pool.ParallelFor(L.n, 16384, [&](std::size_t b0, std::size_t b1, int) {
+      for (std::size_t i = b0; i < b1; ++i)
+        x[i] += omega * (b[i] - r[i]) / d[i];
+    });
+  }
+}
+
+void Smooth(ThreadPool& pool, const Level& L, std::vector<double>& x, const std::vector<double>& b,
+            std::vector<double>& r, int sweeps)
+{
+  const double omega = 0.7;
+  for (int s = 0; s < sweeps; ++s)
+  {
+    L.Apply(pool, x, r);
+    for (std::size_t i = 0; i < L.n; ++i)
+      x[i] += omega * (b[i] - r[i]) / L.diag[i];
+  }
+}
+
+} // namespace
+
+struct SyntheticAcceleration::Impl
+{
+  std::unique_ptr<ThreadPool> Pool;
+  std::size_t Points = 0;
+  std::size_t MediumPoints = 0;
+  std::size_t Active = 0;
+  std::vector<std::uint8_t> IsActive;
+  Stencil Fine;
+  std::vector<std::int32_t> FineAggregate;
+  std::vector<Level> Levels; // coarse levels 1, 2, ...
+  std::vector<double> Cholesky; // of the coarsest level, row-major lower triangle
+  std::size_t CoarsestSize = 0;
+  double Setup = 0.0;
+  int FineSweeps = 1;   // damped Jacobi sweeps before and after the coarse correction
+  int CoarseSweeps = 1;
+
+  void Factor(const Level& c)
+  {
+    const std::size_t n = c.n;
+    this->CoarsestSize = n;
+    this->Cholesky.assign(n * n, 0.0);
+    for (std::size_t i = 0; i < n; ++i)
+    {
+      this->Cholesky[i * n + i] = c.diag[i];
+      for (std::int64_t e = c.rowStart[i]; e < c.rowStart[i + 1]; ++e)
+        this->Cholesky[i * n + c.col[e]] = -c.cond[e];
+    }
+    for (std::size_t j = 0; j < n; ++j)
+    {
+      double v = this->Cholesky[j * n + j];
+      for (std::size_t k = 0; k < j; ++k)
+        v -= this->Cholesky[j * n + k] * this->Cholesky[j * n + k];
+      const double d = std::sqrt(std::max(v, 1e-300));
+      this->Cholesky[j * n + j] = d;
+      for (std::size_t r = j + 1; r < n; ++r)
+      {
+        double w = this->Cholesky[r * n + j];
+        for (std::size_t k = 0; k < j; ++k)
+          w -= this->Cholesky[r * n + k] * this->Cholesky[j * n + k];
+        this->Cholesky[r * n + j] = w / d;
+      }
+    }
+  }
+
+  void SolveCoarsest(std::vector<double>& x, const std::vector<double>& b) const
+  {
+    const std::size_t n = this->CoarsestSize;
+    for (std::size_t r = 0; r < n; ++r)
+    {
+      double v = b[r];
+      for (std::size_t k = 0; k < r; ++k)
+        v -= this->Cholesky[r * n + k] * x[k];
+      x[r] = v / this->Cholesky[r * n + r];
+    }
+    for (std::size_t r = n; r-- > 0;)
+    {
+      double v = x[r];
+      for (std::size_t k = r + 1; k < n; ++k)
+        v -= this->Cholesky[k * n + r] * x[k];
+      x[r] = v / this->Cholesky[r * n + r];
+    }
+  }
+
+  // one symmetric V-cycle on coarse level l (index into Levels): Levels[l].x = M^-1 Levels[l].b
+  void CycleCoarse(std::size_t l)
+  {
+    Level& L = this->Levels[l];
+    std::fill(L.x.begin(), L.x.end(), 0.0);
+    if (l + 1 == this->Levels.size())
+    {
+      this->SolveCoarsest(L.x, L.b);
+      return;
+    }
+    Smooth(*this->Pool, L, L.x, L.b, L.r, this->CoarseSweeps);
+    L.Apply(*this->Pool, L.x, L.r);
+    Level& C = this->Levels[l + 1];
+    std::fill(C.b.begin(), C.b.end(), 0.0);
+    for (std::size_t i = 0; i < L.n; ++i)
+      C.b[L.aggregate[i]] += L.b[i] - L.r[i];
+    this->CycleCoarse(l + 1);
+    for (std::size_t i = 0; i < L.n; ++i)
+      L.x[i] += C.x[L.aggregate[i]];
+    Smooth(*this->Pool, L, L.x, L.b, L.r, this->CoarseSweeps);
+  }
+
+  // the V-cycle from the grid level: out = M^-1 in
+  void Cycle(const float* in, float* out)
+  {
+    Stencil& F = this->Fine;
+    std::copy(in, in + F.n, F.b.v);
+    std::fill(F.x.v, F.x.v + F.n, 0.0f);
+    if (this->Levels.empty())
+    {
+      Smooth(*this->Pool, F, 4);
+      std::copy(F.x.v, F.x.v + F.n, out);
+      return;
+    }
+    Smooth(*this->Pool, F, this->FineSweeps);
+    F.Apply(*this->Pool, F.x.v, F.r.v);
+    Level& C = this->Levels[0];
+    std::fill(C.b.begin(), C.b.end(), 0.0);
+    for (std::size_t p = 0; p < F.n; ++p)
+      if (this->FineAggregate[p] >= 0)
+        C.b[this->FineAggregate[p]] += F.b.v[p] - F.r.v[p];
+    this->CycleCoarse(0);
+    for (std::size_t p = 0; p < F.n; ++p)
+      if (this->FineAggregate[p] >= 0)
+        F.x.v[p] += static_cast<float>(C.x[this->FineAggregate[p]]);
+    Smooth(*this->Pool, F, this->FineSweeps);
+    std::copy(F.x.v, F.x.v + F.n, out);
+  }
+
+  double Dot(const float* a, const float* b, std::size_t n) const
+  {
+    double s = 0.0;
+    for (std::size_t i = 0; i < n; ++i)
+      s += static_cast<double>(a[i]) * b[i];
+    return s;
+  }
+
+  double Dot(const std::vector<double>& a, const std::vector<double>& b) const
+  {
+    double s = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      s += a[i] * b[i];
+    return s;
+  }
+};
+
+SyntheticAcceleration::SyntheticAcceleration()
+  : P(new Impl)
+{
+}
+
+SyntheticAcceleration::~SyntheticAcceleration() = default;
+
+std::size_t SyntheticAcceleration::ActivePoints() const
+{
+  return this->P->Active;
+}
+
+double SyntheticAcceleration::ActiveFraction() const
+{
+  return this->P->MediumPoints > 0
+    ? static_cast<double>(this->P->Active) / static_cast<double>(this->P->MediumPoints)
+    : 0.0;
+}
+
+std::size_t SyntheticAcceleration::Points() const
+{
+  return this->P->Points;
+}
+
+double SyntheticAcceleration::SetupSeconds() const
+{
+  return this->P->Setup;
+}
+
+Status SyntheticAcceleration::Create(const Problem& problem, InScatterQuadrature quadrature,
+                                     int threads, std::unique_ptr<SyntheticAcceleration>& out)
+{
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!StoresWholeGrid(problem))
+  {
+    return Status::Error(ErrorCode::InvalidState,
+      "the synthetic acceleration needs the whole grid (stored layers " +
+        std::to_string(problem.lattice.nz) + " of " + std::to_string(problem.grid.dims[2]) + ")");
+  }
+  std::unique_ptr<SyntheticAcceleration> a(new SyntheticAcceleration);
+  Impl& I = *a->P;
+  I.Pool.reset(new ThreadPool(Threads(threads)));
+  const RteLattice& lat = problem.lattice;
+  const std::size_t n = problem.StoredPoints();
+  if (n > static_cast<std::size_t>(INT32_MAX))
+  {
+    return Status::Error(ErrorCode::InvalidProperty,
+      "the synthetic acceleration indexes at most 2^31 points; the grid has " + std::to_string(n));
+  }
+  I.Points = n;
+  const bool midpoint = quadrature == InScatterQuadrature::Midpoint;
+  float stepLength[3];
+  rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
+  // per point: the lattice's diffusion coefficient and absorption, where the correction applies
+  std::vector<double> D(n, 0.0), sigma(n, 0.0);
+  I.IsActive.assign(n, 0);
+  for (std::size_t p = 0; p < n; ++p)
+  {
+    const float st = problem.extinction[p];
+    if (st > 0.0f)
+      ++I.MediumPoints;
+    float alpha3[3];
+    rtePlaneOpacities(st, stepLength, alpha3);
+    const double alpha = (alpha3[0] + alpha3[1] + alpha3[2]) / 3.0;
+    const double albedo = problem.albedo[p];
+    if (!(alpha * albedo >= kSyntheticMinScatteringOpacity))
+      continue;
+    const double g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
+    D[p] = LatticeDiffusionCoefficient(alpha, albedo, problem.isotropic ? 0.0 : g, midpoint);
+    sigma[p] = alpha * (1.0 - albedo);
+    I.IsActive[p] = 1;
+    ++I.Active;
+  }
+  // the grid level: -(1/4) sum_e D_h (c(p + s_e) - c(p)) + sigma c(p), with the harmonic mean of
+  // D on each lattice step; a neighbour outside the grid or without the correction holds c = 0
+  // (its conductance goes to the diagonal)
+  Stencil& F = I.Fine;
+  F.nx = lat.nx;
+  F.ny = lat.ny;
+  F.nz = lat.nz;
+  F.n = n;
+  for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
+  {
+    rteDirectionOffset(2 * m, &F.off[m][0], &F.off[m][1], &F.off[m][2]);
+    F.step[m] = F.off[m][0] + static_cast<long>(F.off[m][1]) * lat.nx +
+      static_cast<long>(F.off[m][2]) * lat.nx * lat.ny;
+  }
+  F.guard = static_cast<std::size_t>(lat.nx) * lat.ny + lat.nx + 1;
+  for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
+    F.G[m].Assign(n, F.guard);
+  F.diag.Assign(n, F.guard, 1.0f);
+  for (int k = 0; k < lat.nz; ++k)
+    for (int j = 0; j < lat.ny; ++j)
+      for (int i = 0; i < lat.nx; ++i)
+      {
+        const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+        if (!I.IsActive[p])
+          continue;
+        double diag = sigma[p];
+        for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
+          for (int side = 0; side < 2; ++side)
+          {
+            const int sg = side ? -1 : 1;
+            const int qi = i + sg * F.off[m][0], qj = j + sg * F.off[m][1], qk = k + sg * F.off[m][2];
+            double G = 0.25 * D[p];
+            if (qi >= 0 && qi < lat.nx && qj >= 0 && qj < lat.ny && qk >= 0 && qk < lat.nz)
+            {
+              const std::size_t q = side ? p - F.step[m] : p + F.step[m];
+              if (I.IsActive[q])
+              {
+                G = 0.25 * 2.0 * D[p] * D[q] / (D[p] + D[q]);
+                if (!side)
+                  F.G[m].v[p] = static_cast<float>(G);
+              }
+            }
+            diag += G;
+          }
+        F.diag.v[p] = static_cast<float>(diag);
+      }
+  F.x.Assign(n, F.guard);
+  F.b.Assign(n, F.guard);
+  F.r.Assign(n, F.guard);
+  // coarse levels down to a dense solve of at most 256 nodes (its Cholesky factor: 6e6 flops)
+  if (I.Active > 256)
+  {
+    I.Levels.push_back(CoarsenStencil(F, I.IsActive, I.FineAggregate));
+    while (I.Levels.back().n > 256)
+    {
+      Level& f = I.Levels.back();
+      const std::size_t before = f.n;
+      Level c = Coarsen(f);
+      if (c.n >= before)
+        break;
+      I.Levels.push_back(std::move(c));
+    }
+    if (I.Levels.back().n > 4096)
+    {
+      return Status::Error(ErrorCode::InvalidState,
+        "the synthetic acceleration's coarsest level has " + std::to_string(I.Levels.back().n) +
+          " nodes (at most 4096)");
+    }
+    for (Level& l : I.Levels)
+    {
+      l.x.assign(l.n, 0.0);
+      l.b.assign(l.n, 0.0);
+      l.r.assign(l.n, 0.0);
+      l.s.clear();
+      l.I.clear();
+      l.J.clear();
+      l.K.clear();
+    }
+    I.Factor(I.Levels.back());
+  }
+  if (const char* e = std::getenv("RTE_DSA_FINE")) I.FineSweeps = std::atoi(e);
+  if (const char* e = std::getenv("RTE_DSA_COARSE")) I.CoarseSweeps = std::atoi(e);
+  if (const char* e = std::getenv("RTE_DSA_CG")) a->MaxIterations = std::atoi(e);
+  if (const char* e = std::getenv("RTE_DSA_TOL")) a->Tolerance = std::atof(e);
+  I.Setup = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out = std::move(a);
+  return Status::Success();
+}
+
+Status SyntheticAcceleration::Correct(const std::vector<double>& meanChange,
+                                      std::vector<float>& correction, int* iterations)
+{
+  Impl& I = *this->P;
+  if (meanChange.size() != I.Points)
+  {
+    return Status::Error(ErrorCode::InvalidState, "synthetic acceleration: " +
+      std::to_string(meanChange.size()) + " values for " + std::to_string(I.Points) + " points");
+  }
+  correction.assign(I.Points, 0.0f);
+  if (iterations)
+    *iterations = 0;
+  if (I.Active == 0)
+    return Status::Success();
+  const std::size_t n = I.Points;
+  Padded x, r, z, d, Ad;
+  x.Assign(n, I.Fine.guard);
+  r.Assign(n, I.Fine.guard);
+  z.Assign(n, I.Fine.guard);
+  d.Assign(n, I.Fine.guard);
+  Ad.Assign(n, I.Fine.guard);
+  for (std::size_t p = 0; p < n; ++p)
+    if (I.IsActive[p])
+      r.v[p] = static_cast<float>(meanChange[p]);
+  const double bNorm = std::sqrt(I.Dot(r.v, r.v, n));
+  if (!std::isfinite(bNorm))
+  {
+    return Status::Error(ErrorCode::InvalidState,
+      "synthetic acceleration: the sweep's change is not finite");
+  }
+  if (!(bNorm > 0.0))
+    return Status::Success();
+  // conjugate gradients preconditioned by the V-cycle, to a loose tolerance: the next sweep
+  // corrects what the correction leaves
+  const int maxIt = this->MaxIterations;
+  I.Cycle(r.v, z.v);
+  std::copy(z.v, z.v + n, d.v);
+  double rz = I.Dot(r.v, z.v, n);
+  int it = 0;
+  for (; it < maxIt; ++it)
+  {
+    I.Fine.Apply(*I.Pool, d.v, Ad.v);
+    const float alpha = static_cast<float>(rz / I.Dot(d.v, Ad.v, n));
+    for (std::size_t i = 0; i < n; ++i)
+    {
+      x.v[i] += alpha * d.v[i];
+      r.v[i] -= alpha * Ad.v[i];
+    }
+    if (std::sqrt(I.Dot(r.v, r.v, n)) <= this->Tolerance * bNorm || it + 1 == maxIt)
+    {
+      ++it;
+      break;
+    }
+    I.Cycle(r.v, z.v);
+    const double rzNew = I.Dot(r.v, z.v, n);
+    const float beta = static_cast<float>(rzNew / rz);
+    rz = rzNew;
+    for (std::size_t i = 0; i < n; ++i)
+      d.v[i] = z.v[i] + beta * d.v[i];
+  }
+  if (iterations)
+    *iterations = it;
+  // c = A^-1 r - r
+  for (std::size_t p = 0; p < n; ++p)
+    if (I.IsActive[p])
+      correction[p] = static_cast<float>(x.v[p] - meanChange[p]);
+  return Status::Success();
+}
+
+} // namespace rte
