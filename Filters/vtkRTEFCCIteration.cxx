@@ -46,7 +46,7 @@ struct vtkRTEFCCIteration::Cache
   int iterations = 0;
   rte::StopReason reason = rte::StopReason::IterationLimit;
   double tolerance = 0.0;
-  int period = 1, quadrature = 0;
+  int period = 1, quadrature = 0, acceleration = 2;
   std::vector<rte::ConvergenceRecord> history; // world units
   double seconds = 0.0;
 };
@@ -153,6 +153,12 @@ int vtkRTEFCCIteration::RequestData(
     message = "InScatterQuadrature is " + std::to_string(this->InScatterQuadrature) +
       ": it must be 0 (Midpoint) or 1 (Upstream)";
   }
+  else if (this->Acceleration < 0 || this->Acceleration > 2)
+  {
+    ok = false;
+    message = "Acceleration is " + std::to_string(this->Acceleration) +
+      ": it must be 0 (Off), 1 (Diffusion synthetic) or 2 (Auto)";
+  }
 
   // this rank's slab of the solution, as a problem, and the backend
   vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
@@ -206,6 +212,7 @@ int vtkRTEFCCIteration::RequestData(
   options.haloExchangePeriod = this->HaloExchangePeriod;
   options.quadrature = this->InScatterQuadrature == 1 ? rte::InScatterQuadrature::Upstream
                                                       : rte::InScatterQuadrature::Midpoint;
+  options.acceleration = static_cast<rte::IterationAcceleration>(this->Acceleration);
   rtevtk::ControllerCommunicator comm(slab.parallel, slab.layout);
 
   // effects (decided by InitialApproximation): no media term, or the iteration cropped
@@ -234,7 +241,8 @@ int vtkRTEFCCIteration::RequestData(
     P.radiance.size() == radiance.data.size())
   {
     const bool sameOptions = P.tolerance == tolerance &&
-      P.period == this->HaloExchangePeriod && P.quadrature == this->InScatterQuadrature;
+      P.period == this->HaloExchangePeriod && P.quadrature == this->InScatterQuadrature &&
+      P.acceleration == this->Acceleration;
     if (inputTime == P.inputTime && sameOptions && maxIterations >= P.iterations)
     {
       start = P.reason == rte::StopReason::IterationLimit ? 1 : 3;
@@ -337,6 +345,7 @@ int vtkRTEFCCIteration::RequestData(
   P.tolerance = tolerance;
   P.period = this->HaloExchangePeriod;
   P.quadrature = this->InScatterQuadrature;
+  P.acceleration = this->Acceleration;
   P.history = history;
   P.seconds = report.seconds;
 
@@ -406,6 +415,10 @@ int vtkRTEFCCIteration::RequestData(
     report.iterations > 0 ? report.seconds / report.iterations : 0.0);
   rtevtk::SetFieldValue(fd, "NumberOfRanks", slab.parallel.size);
   rtevtk::SetFieldValue(fd, "HaloExchangePeriod", this->HaloExchangePeriod);
+  rtevtk::SetFieldString(fd, "Acceleration", rte::IterationAccelerationName(report.acceleration));
+  rtevtk::SetFieldString(fd, "AccelerationNote", report.accelerationNote);
+  rtevtk::SetFieldValue(fd, "AccelerationSolves", report.accelerationSolves);
+  rtevtk::SetFieldValue(fd, "AccelerationSeconds", report.accelerationSeconds);
 
   // the energy bookkeeping, summed over the ranks
   const int numLights = static_cast<int>(problem.lights.size());
@@ -467,6 +480,8 @@ int vtkRTEFCCIteration::RequestData(
   vtkNew<vtkIntArray> it;
   it->SetName("Iteration");
   vtkNew<vtkDoubleArray> res, change, secs, power, iterError;
+  vtkNew<vtkIntArray> accelerated;
+  accelerated->SetName("Accelerated");
   iterError->SetName("IterationErrorEstimate");
   res->SetName("Residual");
   change->SetName("Change");
@@ -480,6 +495,7 @@ int vtkRTEFCCIteration::RequestData(
     secs->InsertNextValue(r.seconds);
     power->InsertNextValue(r.mediaFluenceSum);
     iterError->InsertNextValue(r.iterationError);
+    accelerated->InsertNextValue(r.accelerated ? 1 : 0);
   }
   table->AddColumn(it);
   table->AddColumn(res);
@@ -487,6 +503,7 @@ int vtkRTEFCCIteration::RequestData(
   table->AddColumn(secs);
   table->AddColumn(power);
   table->AddColumn(iterError);
+  table->AddColumn(accelerated);
   this->UpdateProgress(1.0);
   return 1;
 }
@@ -498,6 +515,7 @@ void vtkRTEFCCIteration::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "Tolerance: " << this->Tolerance << "\n";
   os << indent << "HaloExchangePeriod: " << this->HaloExchangePeriod << "\n";
   os << indent << "InScatterQuadrature: " << this->InScatterQuadrature << "\n";
+  os << indent << "Acceleration: " << this->Acceleration << "\n";
   os << indent << "Backend: " << this->Backend << "\n";
   os << indent << "StartFrom: " << this->StartFrom << "\n";
 }

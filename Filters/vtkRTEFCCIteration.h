@@ -48,6 +48,12 @@ public:
   /// 0: midpoint (default, second order); 1: upstream (the paper's literal eq. 10).
   vtkSetMacro(InScatterQuadrature, int);
   vtkGetMacro(InScatterQuadrature, int);
+
+  // Diffusion synthetic acceleration (rte/Acceleration.h): 0 Off, 1 Diffusion synthetic,
+  // 2 Auto (default: on for a backend on the host's CPU when at least 1% of the medium is thick
+  // and scattering enough to gain). The field data Acceleration / AccelerationNote say which ran.
+  vtkSetMacro(Acceleration, int);
+  vtkGetMacro(Acceleration, int);
   ///@}
 
   ///@{
@@ -88,6 +94,7 @@ protected:
   double Tolerance = 1.0e-4;
   int HaloExchangePeriod = 1;
   int InScatterQuadrature = 0;
+  int Acceleration = 2;
   int Backend = 0;
   int StartFrom = 0;
   bool UseAccuracyPreset = true;

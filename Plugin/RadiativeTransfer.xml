@@ -270,6 +270,14 @@
         </EnumerationDomain>
         <Documentation>How the in-scattering along a lattice step is evaluated: from the radiance at the step's midpoint (default, second order) or from the incoming radiance as in the paper's eq. 10 (first order). docs/Physics.md compares both with Monte Carlo.</Documentation>
       </IntVectorProperty>
+      <IntVectorProperty name="Acceleration" command="SetAcceleration" number_of_elements="1" default_values="2" panel_visibility="advanced">
+        <EnumerationDomain name="enum">
+          <Entry value="0" text="Off" />
+          <Entry value="1" text="Diffusion synthetic" />
+          <Entry value="2" text="Auto" />
+        </EnumerationDomain>
+        <Documentation>Diffusion synthetic acceleration: after each sweep the isotropic part of the change is corrected by a diffusion solve with the lattice's own diffusion operator, in the cells whose lattice step is thick and scattering (opacity x albedo at least 0.3). At albedo 0.99 on 64^3 it converges in 17 iterations instead of 632 (docs/Acceleration.md). Auto: on for the CPU backend when at least 1 % of the medium gets the correction; off for OpenCL and CUDA, where the correction (solved on the host) reads the scalar moment back and writes the correction layer by layer every sweep (choose Diffusion synthetic to force it). On slabs the correction follows the last sweep before each halo exchange, with the change gathered over the ranks. The field data Acceleration and AccelerationNote say what ran; the convergence table's Accelerated column marks the corrected iterations.</Documentation>
+      </IntVectorProperty>
       <IntVectorProperty name="Backend" command="SetBackend" number_of_elements="1" default_values="0" panel_visibility="advanced">
         <EnumerationDomain name="enum">
           <Entry value="0" text="Auto" />

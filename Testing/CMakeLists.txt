@@ -36,6 +36,10 @@ foreach (mode diffusion bootstrap)
     --backend CPU --mode ${mode} --check --work "${CMAKE_CURRENT_BINARY_DIR}/mcx_scenes_${mode}_cpu")
   set_tests_properties(Reference.MCXScenes.${mode}.CPU PROPERTIES LABELS "reference;accuracy" TIMEOUT 900)
 endforeach ()
+# Accelerated and plain iteration reach the same solution on those scenes (issue 14: <= 1e-5).
+add_test(NAME Reference.MCXScenes.acceleration.CPU COMMAND "${RTE_SYSTEM_PYTHON}"
+  "${CMAKE_CURRENT_SOURCE_DIR}/Python/check_acceleration_mcx.py" --solver "$<TARGET_FILE:rte_solve>")
+set_tests_properties(Reference.MCXScenes.acceleration.CPU PROPERTIES LABELS "reference;accuracy" TIMEOUT 1200)
 set_tests_properties(Reference.VoxelMC Reference.MCX PROPERTIES LABELS "reference" TIMEOUT 900)
 set_tests_properties(Reference.MCX PROPERTIES SKIP_RETURN_CODE 77)
 

@@ -535,10 +535,11 @@ Status SyntheticAcceleration::Create(const Problem& problem, InScatterQuadrature
     rtePlaneOpacities(st, stepLength, alpha3);
     const double alpha = (alpha3[0] + alpha3[1] + alpha3[2]) / 3.0;
     const double albedo = problem.albedo[p];
-    if (!(alpha * albedo >= kSyntheticMinScatteringOpacity))
+    const double g = problem.isotropic ? 0.0
+      : (problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p]);
+    if (!(alpha * albedo * (1.0 - g) >= kSyntheticMinScatteringOpacity))
       continue;
-    const double g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
-    D[p] = LatticeDiffusionCoefficient(alpha, albedo, problem.isotropic ? 0.0 : g, midpoint);
+    D[p] = LatticeDiffusionCoefficient(alpha, albedo, g, midpoint);
     sigma[p] = alpha * (1.0 - albedo);
     I.IsActive[p] = 1;
     ++I.Active;

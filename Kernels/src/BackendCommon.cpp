@@ -1,5 +1,6 @@
 #include "BackendCommon.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 
@@ -93,7 +94,8 @@ Status IterationSession::AddIsotropic(const std::vector<float>& correction)
       return st;
     for (int d = 0; d < RTE_NUM_DIRS; ++d)
       for (std::size_t q = 0; q < layer; ++q)
-        values[d * layer + q] += correction[static_cast<std::size_t>(k) * layer + q];
+        values[d * layer + q] =
+          std::max(values[d * layer + q] + correction[static_cast<std::size_t>(k) * layer + q], 0.0f);
     if (!(st = this->WriteLayer(k, values)))
       return st;
   }

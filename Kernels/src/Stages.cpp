@@ -423,14 +423,16 @@ Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceF
   if (options.acceleration != IterationAcceleration::Off && options.maxIterations > 0)
   {
     const Clock::time_point ta = Clock::now();
-    bool want = options.acceleration == IterationAcceleration::Synthetic || backend.OnHostCpu();
+    bool want = options.acceleration == IterationAcceleration::Synthetic ||
+      backend.Kind() == BackendKind::CPU;
     if (distributed)
       want = communicator->AllAgree(want);
     if (!want)
     {
       report.accelerationNote = "Auto: off on " + backend.Description() +
-        " (the correction is solved on the host and would read the scalar moment back every sweep;"
-        " choose Acceleration = Diffusion synthetic to force it)";
+        " (the correction is solved on the host and reads the scalar moment back and writes the"
+        " correction every sweep, layer by layer; choose Acceleration = Diffusion synthetic to"
+        " force it)";
     }
     else
     {
@@ -452,7 +454,7 @@ Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceF
       std::ostringstream note;
       note.precision(3);
       note << 100.0 * accel->ActiveFraction() << " % of the medium's points are thick and scattering"
-           << " enough for the correction (opacity x albedo >= " << kSyntheticMinScatteringOpacity << ")";
+           << " enough for the correction (opacity x albedo x (1 - g) >= " << kSyntheticMinScatteringOpacity << ")";
       if (options.acceleration == IterationAcceleration::Auto &&
           accel->ActiveFraction() < kSyntheticMinActiveFraction)
       {

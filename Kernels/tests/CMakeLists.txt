@@ -34,3 +34,8 @@ add_executable(rte_test_collided test_collided.cpp)
 target_link_libraries(rte_test_collided PRIVATE rteKernels)
 add_test(NAME Kernels.Collided COMMAND rte_test_collided)
 set_tests_properties(Kernels.Collided PROPERTIES LABELS "kernels")
+
+add_executable(rte_test_acceleration test_acceleration.cpp)
+target_link_libraries(rte_test_acceleration PRIVATE rteKernels)
+add_test(NAME Kernels.Acceleration COMMAND rte_test_acceleration)
+set_tests_properties(Kernels.Acceleration PROPERTIES LABELS "kernels")

@@ -24,10 +24,17 @@
 //
 // The correction: the error left after the sweep is lambda / (1 - lambda) r on those modes, so
 //     c = A^-1 r - r,   L_e += c   for every direction e.
-// It is applied only in cells where the slow modes are diffusive: alpha a >= 0.3
-// (kSyntheticMinScatteringOpacity); elsewhere (thin media, voids, absorbers) the isotropic change
-// is not a slow mode, the correction would slow the iteration down (measured: 165 instead of 96
-// sweeps at sigma_t h = 0.2), and those cells get none (they are Dirichlet cells of A).
+// It is applied only in cells where the slow modes are diffusive and the current decays fast:
+// alpha a (1 - g) >= 0.3 (kSyntheticMinScatteringOpacity; alpha a (1 - g) is the gap between the
+// sweep's isotropic eigenvalue 1 - alpha (1 - a) and its first-harmonic one 1 - alpha + alpha a g).
+// Elsewhere the isotropic change is not the only slow mode: in thin media, voids and absorbers
+// the correction would slow the iteration down (measured: 165 instead of 96 sweeps at
+// sigma_t h = 0.2), and in strongly forward-scattering cells (g = 0.9, 0.99) the current's modes
+// are as slow as the isotropic one (plane-wave rate of the corrected sweep 0.974 / 0.9993 at
+// sigma_t h = 5, a = 0.99, against 0.036 at g = 0) and the correction made the hard cases rise,
+// go negative and, on 3 slabs at K = 4, diverge. Those cells get none (they are Dirichlet cells
+// of A). A transport-corrected (similarity) iteration, g' = 0, would let it act there (issue 13).
+// A direction that the correction would make negative is set to 0 (IterationSession::AddIsotropic).
 // A is symmetric positive definite; it is solved to a loose relative tolerance (1e-3: the next
 // sweep corrects what is left) by conjugate gradients preconditioned by an aggregation multigrid
 // V-cycle that keeps the two sub-lattices apart on every level.
@@ -54,11 +61,12 @@ enum class IterationAcceleration
 };
 const char* IterationAccelerationName(IterationAcceleration a);
 
-// The cells that get the correction: alpha a at or above this.
+// The cells that get the correction: alpha a (1 - g) at or above this.
 constexpr double kSyntheticMinScatteringOpacity = 0.3;
 // Auto turns the acceleration on when at least this fraction of the medium's points (sigma_t > 0)
-// get the correction and the backend runs on the host's CPU (the GPU backends read the scalar
-// moment back and write the correction per accelerated sweep: issue 14 leaves that open).
+// get the correction and the backend is the CPU one (OpenCL and CUDA read the scalar moment back
+// and write the correction layer by layer per accelerated sweep: a device-side correction is
+// still to come, issue 14).
 constexpr double kSyntheticMinActiveFraction = 0.01;
 
 // Below this relative residual the correction stops and plain sweeps go on: the correction is

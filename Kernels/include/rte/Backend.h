@@ -96,8 +96,9 @@ public:
   // moment the synthetic acceleration works on, rte/Acceleration.h). The default reads every
   // layer through ReadLayer; a backend may do it in place.
   virtual Status MeanRadiance(std::vector<float>& mean);
-  // Add correction[p] to every direction of the current radiance at each stored point
-  // (ghost layers included). The default goes through ReadLayer / WriteLayer.
+  // Add correction[p] to every direction of the current radiance at each stored point (ghost
+  // layers included); a direction it would make negative is set to 0. The default goes through
+  // ReadLayer / WriteLayer.
   virtual Status AddIsotropic(const std::vector<float>& correction);
 };
 

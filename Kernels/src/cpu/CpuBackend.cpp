@@ -397,7 +397,7 @@ public:
       {
         float* to = this->Cur + d * this->Stride;
         for (std::size_t p = b0; p < b1; ++p)
-          to[p] += correction[p];
+          to[p] = std::max(to[p] + correction[p], 0.0f);
       }
     });
     return Status::Success();

@@ -1,0 +1,201 @@
+// rte_accel_bench -- plain against accelerated FCC iteration (issue 14): iterations, seconds and
+// the distance from the converged solution at a ladder of tolerances, per scene, in one run.
+//
+//   rte_accel_bench --backend CPU --json out.json [--scenes a050,a090,a099,a100,cloud,cube256]
+//
+// For every scene: InitialApproximation once; a reference iteration (plain, tolerance 1e-10);
+// then plain at 1e-4 ... 1e-8 and accelerated (Acceleration = Diffusion synthetic) at
+// 1e-4 ... 1e-7, each from the same initial approximation. The error is the relative L2 distance
+// of the media radiance from the reference. "Time to the same error": the least plain time whose
+// error is at most the accelerated run's (at tolerance 1e-5), over the accelerated run's time.
+#include "BenchCommon.h"
+
+#include "rte/Compare.h"
+#include "rte/Scenes.h"
+#include "rte/Stages.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace
+{
+struct Entry
+{
+  std::string method;
+  double tolerance = 0.0;
+  int iterations = 0;
+  double seconds = 0.0;
+  double accelerationSeconds = 0.0;
+  double error = 0.0;
+  std::string stop;
+};
+
+rte::Scene SceneByName(const std::string& name, std::string& label)
+{
+  rte::SceneOptions o;
+  if (name == "cloud")
+  {
+    label = "Cloud 128x128x64 (demo scene)";
+    return rte::MakeScene(rte::SceneKind::Cloud, o);
+  }
+  o.extinction = 1.0;
+  o.dims = { { 64, 64, 64 } };
+  if (name == "cube128" || name == "cube256")
+  {
+    const int n = name == "cube128" ? 128 : 256;
+    o.dims = { { n, n, n } };
+    o.albedo = 0.99;
+    label = "cube " + std::to_string(n) + "^3, sigma_t h = 1, albedo 0.99";
+    return rte::MakeScene(rte::SceneKind::HomogeneousCube, o);
+  }
+  const double a = name == "a050" ? 0.5 : name == "a090" ? 0.9 : name == "a099" ? 0.99 : 1.0;
+  o.albedo = a;
+  std::ostringstream s;
+  s << "cube 64^3, sigma_t h = 1, albedo " << a;
+  label = s.str();
+  return rte::MakeScene(rte::SceneKind::HomogeneousCube, o);
+}
+} // namespace
+
+int main(int argc, char** argv)
+{
+  std::string backendName = "CPU", json, scenes = "a050,a090,a099,a100,cloud";
+  for (int i = 1; i < argc; ++i)
+  {
+    const std::string a = argv[i];
+    if (a == "--backend" && i + 1 < argc)
+      backendName = argv[++i];
+    else if (a == "--json" && i + 1 < argc)
+      json = argv[++i];
+    else if (a == "--scenes" && i + 1 < argc)
+      scenes = argv[++i];
+    else
+    {
+      std::fprintf(stderr, "usage: rte_accel_bench [--backend CPU|OpenCL|CUDA] [--json FILE] [--scenes LIST]\n");
+      return 2;
+    }
+  }
+  int exitCode = 0;
+  std::unique_ptr<rte::Backend> backend = rtebench::RequireBackend(backendName, &exitCode);
+  if (!backend)
+    return exitCode;
+  std::ostringstream out;
+  out << "{\"backend\": \"" << backend->Description() << "\", \"scenes\": [";
+  std::stringstream list(scenes);
+  std::string name;
+  bool firstScene = true;
+  while (std::getline(list, name, ','))
+  {
+    std::string label;
+    const rte::Scene scene = SceneByName(name, label);
+    rte::Problem problem;
+    rte::Status st = rte::MakeProblem(scene, rte::Slab(), problem);
+    rte::InitialApproximationResult initial;
+    if (st)
+      st = rte::RunInitialApproximation(*backend, problem, rte::BuildMarchField(problem),
+                                        rte::InitialApproximationOptions(), initial);
+    if (!st)
+    {
+      std::fprintf(stderr, "%s: %s\n", name.c_str(), st.message.c_str());
+      return 1;
+    }
+    auto iterate = [&](rte::IterationAcceleration a, double tol, rte::IterationReport& report,
+                       rte::RadianceField& radiance) {
+      rte::IterationOptions io;
+      io.acceleration = a;
+      io.tolerance = tol;
+      io.maxIterations = 100000;
+      radiance = initial.mediaRadiance;
+      const rte::Status s = rte::RunFCCIteration(*backend, problem, initial.source, radiance, io, report);
+      if (!s)
+      {
+        std::fprintf(stderr, "%s: %s\n", name.c_str(), s.message.c_str());
+        std::exit(1);
+      }
+    };
+    rte::IterationReport refReport;
+    rte::RadianceField reference;
+    iterate(rte::IterationAcceleration::Off, 1e-10, refReport, reference);
+    std::printf("%s: reference %d plain iterations to 1e-10 (%.2f s)\n", label.c_str(),
+                refReport.iterations, refReport.seconds);
+    std::vector<Entry> entries;
+    const double plainTols[] = { 1e-4, 1e-5, 1e-6, 1e-7, 1e-8 };
+    const double fastTols[] = { 1e-4, 1e-5, 1e-6, 1e-7 };
+    for (int m = 0; m < 2; ++m)
+    {
+      const bool fast = m == 1;
+      const double* tols = fast ? fastTols : plainTols;
+      const int count = fast ? 4 : 5;
+      for (int t = 0; t < count; ++t)
+      {
+        rte::IterationReport report;
+        rte::RadianceField radiance;
+        iterate(fast ? rte::IterationAcceleration::Synthetic : rte::IterationAcceleration::Off, tols[t],
+                report, radiance);
+        Entry e;
+        e.method = fast ? "accelerated" : "plain";
+        e.tolerance = tols[t];
+        e.iterations = report.iterations;
+        e.seconds = report.seconds;
+        e.accelerationSeconds = report.accelerationSeconds;
+        e.error = rte::RelativeL2(radiance.data, reference.data);
+        e.stop = rte::StopReasonName(report.reason);
+        entries.push_back(e);
+        std::printf("  %-11s tol %.0e: %6d iterations, %8.3f s (acceleration %.3f s), error %.2e (%s)\n",
+                    e.method.c_str(), e.tolerance, e.iterations, e.seconds, e.accelerationSeconds,
+                    e.error, e.stop.c_str());
+      }
+    }
+    // time to the same error as the accelerated run at 1e-5
+    const Entry* fast5 = nullptr;
+    for (const Entry& e : entries)
+      if (e.method == "accelerated" && e.tolerance == 1e-5)
+        fast5 = &e;
+    const Entry* plainMatch = nullptr;
+    for (const Entry& e : entries)
+      if (e.method == "plain" && e.error <= fast5->error && (!plainMatch || e.seconds < plainMatch->seconds))
+        plainMatch = &e;
+    const Entry* plain5 = nullptr;
+    for (const Entry& e : entries)
+      if (e.method == "plain" && e.tolerance == 1e-5)
+        plain5 = &e;
+    const double iterRatio = static_cast<double>(plain5->iterations) / std::max(1, fast5->iterations);
+    double timeRatio = -1.0;
+    if (plainMatch)
+      timeRatio = plainMatch->seconds / fast5->seconds;
+    if (plainMatch)
+      std::printf("  iterations at tolerance 1e-5: plain / accelerated = %.1f; time to the accelerated "
+                  "error %.2e: plain (tol %.0e) / accelerated = %.1f\n",
+                  iterRatio, fast5->error, plainMatch->tolerance, timeRatio);
+    else
+      std::printf("  iterations at tolerance 1e-5: plain / accelerated = %.1f; no plain run reached the "
+                  "accelerated error %.2e (plain at 1e-8: more than %.1fx the time)\n",
+                  iterRatio, fast5->error, entries[4].seconds / fast5->seconds);
+    out << (firstScene ? "" : ", ") << "{\"scene\": \"" << name << "\", \"label\": \"" << label
+        << "\", \"reference_iterations\": " << refReport.iterations
+        << ", \"reference_seconds\": " << refReport.seconds
+        << ", \"iteration_ratio_at_1e-5\": " << iterRatio
+        << ", \"time_ratio_to_same_error\": " << timeRatio << ", \"runs\": [";
+    for (std::size_t i = 0; i < entries.size(); ++i)
+    {
+      const Entry& e = entries[i];
+      out << (i ? ", " : "") << "{\"method\": \"" << e.method << "\", \"tolerance\": " << e.tolerance
+          << ", \"iterations\": " << e.iterations << ", \"seconds\": " << e.seconds
+          << ", \"acceleration_seconds\": " << e.accelerationSeconds << ", \"error\": " << e.error
+          << ", \"stop\": \"" << e.stop << "\"}";
+    }
+    out << "]}";
+    firstScene = false;
+  }
+  out << "]}\n";
+  if (!json.empty())
+  {
+    std::ofstream f(json);
+    f << out.str();
+  }
+  return 0;
+}

@@ -1,0 +1,232 @@
+// The diffusion synthetic acceleration (rte/Acceleration.h), on the CPU backend:
+//  1. the lattice diffusion coefficient D_L against the slowest eigenvalue of the update's
+//     plane-wave symbol, computed here independently (power iteration on the 12 x 12 complex
+//     matrix at a small wave number);
+//  2. albedo 0.99 on 64^3 (sigma_t = 1 /mm, 1 mm voxels, the light in the centre): at most 60
+//     accelerated iterations (issue 14), the same solution as the plain iteration run far past
+//     its stopping test;
+//  3. albedo 1 (conservative, a vacuum boundary), a void next to a 1e4 jump in sigma_t, and a
+//     thin medium (where the acceleration must leave the iteration alone), each against the plain
+//     iteration;
+//  4. 2 slabs at K = 1 (the same sweeps as one rank) and 3 slabs at K = 4.
+// Every check prints its measured value next to its tolerance.
+#include "Check.h"
+
+#include "rte/Acceleration.h"
+#include "rte/Backend.h"
+#include "rte/Compare.h"
+#include "rte/PhaseTable.h"
+#include "rte/Pipeline.h"
+#include "rte/Slabs.h"
+
+#include <complex>
+#include <cmath>
+#include <vector>
+
+namespace
+{
+using cd = std::complex<double>;
+
+// The slowest eigenvalue of the update's symbol T(k) for a homogeneous infinite lattice:
+// T_ed = (1 - alpha) delta_ed phi_e + alpha a kappa(e, d) (phi_d + 1) / 2, phi_e = exp(-i k.s_e)
+// (midpoint quadrature), found by power iteration (it is the eigenvalue of largest modulus
+// at high albedo).
+double SlowestEigenvalue(double alpha, double albedo, double g, const double k[3])
+{
+  const std::vector<float>& table = rte::PhaseTable();
+  float kappa5[5];
+  rtePhaseKernel(table.data(), static_cast<float>(g), kappa5);
+  int off[RTE_NUM_DIRS][3];
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    rteDirectionOffset(d, &off[d][0], &off[d][1], &off[d][2]);
+  cd T[RTE_NUM_DIRS][RTE_NUM_DIRS];
+  cd phi[RTE_NUM_DIRS];
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    phi[d] = std::exp(cd(0.0, -(k[0] * off[d][0] + k[1] * off[d][1] + k[2] * off[d][2])));
+  for (int e = 0; e < RTE_NUM_DIRS; ++e)
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    {
+      const int dot2 = off[e][0] * off[d][0] + off[e][1] * off[d][1] + off[e][2] * off[d][2];
+      // |s|^2 = 2: dot classes 2, 1, 0, -1, -2 -> kappa[0..4]
+      const double kap = kappa5[2 - dot2];
+      T[e][d] = alpha * albedo * kap * 0.5 * (phi[d] + 1.0);
+      if (e == d)
+        T[e][d] += (1.0 - alpha) * phi[e];
+    }
+  cd v[RTE_NUM_DIRS], w[RTE_NUM_DIRS];
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    v[d] = 1.0;
+  cd lambda = 0.0;
+  for (int it = 0; it < 20000; ++it)
+  {
+    double norm = 0.0;
+    for (int e = 0; e < RTE_NUM_DIRS; ++e)
+    {
+      w[e] = 0.0;
+      for (int d = 0; d < RTE_NUM_DIRS; ++d)
+        w[e] += T[e][d] * v[d];
+      norm += std::norm(w[e]);
+    }
+    cd num = 0.0, den = 0.0;
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    {
+      num += std::conj(v[d]) * w[d];
+      den += std::conj(v[d]) * v[d];
+    }
+    lambda = num / den;
+    norm = std::sqrt(norm);
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+      v[d] = w[d] / norm;
+  }
+  return lambda.real();
+}
+
+void CheckCoefficient()
+{
+  const double k0[3] = { 0, 0, 0 };
+  const double cases[][3] = { { 0.757, 0.99, 0.0 }, { 0.757, 0.9, 0.0 }, { 0.999, 0.99, 0.0 },
+                              { 0.51, 0.99, 0.0 }, { 0.999, 0.99, 0.5 }, { 0.757, 1.0, 0.3 } };
+  for (const auto& c : cases)
+  {
+    const double kk = 0.02;
+    const double kx[3] = { kk, 0, 0 }, kd[3] = { kk / std::sqrt(3.0), kk / std::sqrt(3.0), kk / std::sqrt(3.0) };
+    const double l0 = SlowestEigenvalue(c[0], c[1], c[2], k0);
+    const double Dx = (l0 - SlowestEigenvalue(c[0], c[1], c[2], kx)) / (kk * kk);
+    const double Dd = (l0 - SlowestEigenvalue(c[0], c[1], c[2], kd)) / (kk * kk);
+    const double D = rte::LatticeDiffusionCoefficient(c[0], c[1], c[2], true);
+    const double errX = std::fabs(Dx / D - 1.0), errD = std::fabs(Dd / D - 1.0);
+    const double lam0Err = std::fabs(l0 - (1.0 - c[0] * (1.0 - c[1])));
+    RTE_REPORT("D_L(alpha %.3f, a %.2f, g %.1f) = %.5f; symbol: %.5f along x, %.5f along the diagonal "
+               "(rel. diff %.1e, %.1e, tolerance 1e-2); lambda_0 off by %.1e (tolerance 1e-6)",
+               c[0], c[1], c[2], D, Dx, Dd, errX, errD, lam0Err);
+    RTE_CHECK(errX < 1e-2 && errD < 1e-2, "D_L %.5f vs the symbol's %.5f / %.5f", D, Dx, Dd);
+    RTE_CHECK(lam0Err < 1e-6, "lambda_0 %.8f", l0);
+  }
+}
+
+struct Run
+{
+  rte::PipelineResult r;
+  bool ok = false;
+};
+
+Run Solve(rte::Backend& backend, const rte::Scene& scene, rte::IterationAcceleration a,
+          double tolerance, int maxIterations)
+{
+  Run run;
+  rte::PipelineOptions po;
+  po.iteration.acceleration = a;
+  po.iteration.tolerance = tolerance;
+  po.iteration.maxIterations = maxIterations;
+  const rte::Status st = rte::RunPipeline(backend, scene, po, run.r);
+  RTE_CHECK(st.Ok(), "RunPipeline: %s", st.message.c_str());
+  run.ok = st.Ok();
+  return run;
+}
+
+std::size_t Negatives(const std::vector<float>& v)
+{
+  std::size_t bad = 0;
+  for (float x : v)
+    bad += (!std::isfinite(x) || x < 0.0f) ? 1 : 0;
+  return bad;
+}
+
+// Plain (run to `plainTolerance`) against accelerated (to `tolerance`): the same solution.
+void Compare(rte::Backend& backend, const char* name, const rte::Scene& scene, double tolerance,
+             double plainTolerance, double maxDifference, int maxAccelerated, bool expectOn)
+{
+  Run plain = Solve(backend, scene, rte::IterationAcceleration::Off, plainTolerance, 20000);
+  Run fast = Solve(backend, scene, rte::IterationAcceleration::Auto, tolerance, 20000);
+  if (!plain.ok || !fast.ok)
+    return;
+  const double diff = rte::RelativeL2(fast.r.radiance.data, plain.r.radiance.data);
+  const bool on = fast.r.report.acceleration == rte::IterationAcceleration::Synthetic;
+  RTE_REPORT("%s: plain %d iterations (to %.0e), accelerated %d (to %.0e, %s, %d corrections); "
+             "relative L2 difference %.2e (tolerance %.0e); %s",
+             name, plain.r.report.iterations, plainTolerance, fast.r.report.iterations, tolerance,
+             rte::IterationAccelerationName(fast.r.report.acceleration),
+             fast.r.report.accelerationSolves, diff, maxDifference,
+             fast.r.report.accelerationNote.c_str());
+  RTE_CHECK(on == expectOn, "%s: acceleration %s, expected %s", name,
+            rte::IterationAccelerationName(fast.r.report.acceleration), expectOn ? "on" : "off");
+  RTE_CHECK(fast.r.report.reason == rte::StopReason::Converged, "%s: accelerated run stopped: %s",
+            name, rte::StopReasonName(fast.r.report.reason));
+  RTE_CHECK(plain.r.report.reason == rte::StopReason::Converged, "%s: plain run stopped: %s", name,
+            rte::StopReasonName(plain.r.report.reason));
+  RTE_CHECK(diff <= maxDifference, "%s: accelerated and plain differ by %.2e", name, diff);
+  RTE_CHECK(fast.r.report.iterations <= maxAccelerated, "%s: %d accelerated iterations (at most %d)",
+            name, fast.r.report.iterations, maxAccelerated);
+  const std::size_t bad = Negatives(fast.r.radiance.data);
+  RTE_CHECK(bad == 0, "%s: %zu negative or non-finite radiance values", name, bad);
+}
+
+void CheckSlabs(const rte::Scene& scene)
+{
+  rte::SlabRunOptions one;
+  one.slabs = 1;
+  one.pipeline.iteration.tolerance = 1e-7;
+  one.pipeline.iteration.maxIterations = 5000;
+  rte::SlabRunResult r1;
+  rte::Status st = rte::RunSlabs(scene, one, r1);
+  RTE_CHECK(st.Ok(), "1 slab: %s", st.message.c_str());
+  for (const auto& cfg : { std::make_pair(2, 1), std::make_pair(3, 4) })
+  {
+    rte::SlabRunOptions o = one;
+    o.slabs = cfg.first;
+    o.pipeline.iteration.haloExchangePeriod = cfg.second;
+    rte::SlabRunResult rs;
+    st = rte::RunSlabs(scene, o, rs);
+    RTE_CHECK(st.Ok(), "%d slabs: %s", cfg.first, st.message.c_str());
+    if (!st)
+      continue;
+    const double diff = rte::RelativeL2(rs.mediaFluence, r1.mediaFluence);
+    const double tol = cfg.second == 1 ? 1e-5 : 1e-5;
+    RTE_REPORT("%d slabs, K = %d: %d iterations, %d corrections (1 slab: %d, %d); media fluence "
+               "differs from 1 slab by %.2e (tolerance %.0e)",
+               cfg.first, cfg.second, rs.report.iterations, rs.report.accelerationSolves,
+               r1.report.iterations, r1.report.accelerationSolves, diff, tol);
+    RTE_CHECK(rs.report.acceleration == rte::IterationAcceleration::Synthetic, "%d slabs: not accelerated",
+              cfg.first);
+    RTE_CHECK(rs.report.reason == rte::StopReason::Converged, "%d slabs: %s", cfg.first,
+              rte::StopReasonName(rs.report.reason));
+    RTE_CHECK(diff <= tol, "%d slabs, K = %d differ by %.2e", cfg.first, cfg.second, diff);
+    if (cfg.second == 1)
+      RTE_CHECK(rs.report.iterations == r1.report.iterations, "2 slabs at K = 1: %d iterations, 1 slab %d",
+                rs.report.iterations, r1.report.iterations);
+  }
+}
+
+} // namespace
+
+int main()
+{
+  CheckCoefficient();
+  std::unique_ptr<rte::Backend> cpu = rte::CreateCpuBackend(0);
+  // 2. the issue's case: at most 60 iterations; plain run to 1e-9 (about 1100 sweeps)
+  Compare(*cpu, "albedo 0.99, 64^3", rtetest::Cube(64, 1.0, 0.99), 1e-7, 1e-9, 1e-5, 60, true);
+  // 3. albedo 1; a void beside a 1e4 jump in sigma_t; a thin medium (no correction)
+  Compare(*cpu, "albedo 1, 40^3", rtetest::Cube(40, 1.0, 1.0), 1e-7, 1e-10, 1e-5, 60, true);
+  {
+    rte::Scene s = rtetest::Cube(40, 0.1, 0.99);
+    const int n = 40;
+    s.medium.uniformAlbedo = 0.99f;
+    for (int k = 0; k < n; ++k)
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i)
+        {
+          const std::size_t p = (static_cast<std::size_t>(k) * n + j) * n + i;
+          if (i < n / 4)
+            s.medium.extinction[p] = 0.0f; // void
+          else if (i > n / 2)
+            s.medium.extinction[p] = 1000.0f; // 1e4 x the rest
+        }
+    Compare(*cpu, "void and a 1e4 jump, 40^3", s, 1e-7, 1e-9, 1e-5, 200, true);
+  }
+  Compare(*cpu, "thin (sigma_t h 0.2), 40^3", rtetest::Cube(40, 0.2, 0.9), 1e-7, 1e-7, 1e-12, 400, false);
+  Compare(*cpu, "forward g 0.9 (no correction), 32^3", rtetest::Cube(32, 5.0, 0.99, 0.9), 1e-7, 1e-7, 1e-12,
+          4000, false);
+  // 4. slabs
+  CheckSlabs(rtetest::Cube(32, 1.0, 0.99));
+  return RTE_TEST_RESULT();
+}
