@@ -52,6 +52,12 @@ rte::Scene SceneByName(const std::string& name, std::string& label)
     label = "cube " + std::to_string(n) + "^3, sigma_t h = 1, albedo 0.99";
     return rte::MakeScene(rte::SceneKind::HomogeneousCube, o);
   }
+  if (name != "a050" && name != "a090" && name != "a099" && name != "a100")
+  {
+    std::fprintf(stderr, "rte_accel_bench: unknown scene '%s' (a050, a090, a099, a100, cloud, cube128, "
+                 "cube256)\n", name.c_str());
+    std::exit(2);
+  }
   const double a = name == "a050" ? 0.5 : name == "a090" ? 0.9 : name == "a099" ? 0.99 : 1.0;
   o.albedo = a;
   std::ostringstream s;
@@ -150,6 +156,15 @@ int main(int argc, char** argv)
                     e.error, e.stop.c_str());
       }
     }
+    // what Auto (the default) does on this scene at 1e-5
+    rte::IterationReport autoReport;
+    {
+      rte::RadianceField radiance;
+      iterate(rte::IterationAcceleration::Auto, 1e-5, autoReport, radiance);
+      std::printf("  Auto at 1e-5: %s, %d iterations, %.3f s (%s)\n",
+                  rte::IterationAccelerationName(autoReport.acceleration), autoReport.iterations,
+                  autoReport.seconds, autoReport.accelerationNote.c_str());
+    }
     // time to the same error as the accelerated run at 1e-5
     const Entry* fast5 = nullptr;
     for (const Entry& e : entries)
@@ -179,7 +194,10 @@ int main(int argc, char** argv)
         << "\", \"reference_iterations\": " << refReport.iterations
         << ", \"reference_seconds\": " << refReport.seconds
         << ", \"iteration_ratio_at_1e-5\": " << iterRatio
-        << ", \"time_ratio_to_same_error\": " << timeRatio << ", \"runs\": [";
+        << ", \"time_ratio_to_same_error\": " << timeRatio << ", \"auto\": \""
+        << rte::IterationAccelerationName(autoReport.acceleration) << "\", \"auto_iterations\": "
+        << autoReport.iterations << ", \"auto_seconds\": " << autoReport.seconds
+        << ", \"accelerated_fraction\": " << autoReport.acceleratedFraction << ", \"runs\": [";
     for (std::size_t i = 0; i < entries.size(); ++i)
     {
       const Entry& e = entries[i];

@@ -29,6 +29,22 @@
 #include <string>
 #include <vector>
 
+// a string as JSON text (quotes, backslashes and control characters escaped)
+static std::string JsonText(const std::string& in)
+{
+  std::string o;
+  for (char c : in)
+  {
+    if (c == '"' || c == '\\')
+      o += '\\';
+    if (static_cast<unsigned char>(c) < 0x20)
+      o += ' ';
+    else
+      o += c;
+  }
+  return o;
+}
+
 int main(int argc, char** argv)
 {
   int dims[3] = { 0, 0, 0 };
@@ -241,6 +257,7 @@ int main(int argc, char** argv)
       << report.residual << ", \"initial_seconds\": " << r.initialSeconds
       << ", \"iteration_seconds\": " << report.seconds << ", \"seconds\": " << seconds
       << ", \"acceleration\": \"" << rte::IterationAccelerationName(report.acceleration)
+      << "\", \"acceleration_note\": \"" << JsonText(report.accelerationNote)
       << "\", \"acceleration_solves\": " << report.accelerationSolves
       << ", \"acceleration_cg_iterations\": " << report.accelerationCgIterations
       << ", \"acceleration_seconds\": " << report.accelerationSeconds

@@ -346,6 +346,7 @@ struct SyntheticAcceleration::Impl
   std::unique_ptr<ThreadPool> Pool;
   std::size_t Points = 0;
   std::size_t MediumPoints = 0;
+  std::size_t Slow = 0; // active points with alpha (1 - a) <= kSyntheticMaxAbsorptionOpacity
   std::size_t Active = 0;
   std::vector<std::uint8_t> IsActive;
   Stencil Fine;
@@ -489,6 +490,13 @@ double SyntheticAcceleration::ActiveFraction() const
     : 0.0;
 }
 
+double SyntheticAcceleration::SlowFraction() const
+{
+  return this->P->MediumPoints > 0
+    ? static_cast<double>(this->P->Slow) / static_cast<double>(this->P->MediumPoints)
+    : 0.0;
+}
+
 std::size_t SyntheticAcceleration::Points() const
 {
   return this->P->Points;
@@ -543,6 +551,8 @@ Status SyntheticAcceleration::Create(const Problem& problem, InScatterQuadrature
     sigma[p] = alpha * (1.0 - albedo);
     I.IsActive[p] = 1;
     ++I.Active;
+    if (sigma[p] <= kSyntheticMaxAbsorptionOpacity)
+      ++I.Slow;
   }
   // the grid level: -(1/4) sum_e D_h (c(p + s_e) - c(p)) + sigma c(p), with the harmonic mean of
   // D on each lattice step; a neighbour outside the grid or without the correction holds c = 0

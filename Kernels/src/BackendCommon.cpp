@@ -1,4 +1,5 @@
 #include "BackendCommon.h"
+#include "rte/Acceleration.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -95,7 +96,7 @@ Status IterationSession::AddIsotropic(const std::vector<float>& correction)
     for (int d = 0; d < RTE_NUM_DIRS; ++d)
       for (std::size_t q = 0; q < layer; ++q)
         values[d * layer + q] =
-          std::max(values[d * layer + q] + correction[static_cast<std::size_t>(k) * layer + q], 0.0f);
+          CorrectedRadiance(values[d * layer + q], correction[static_cast<std::size_t>(k) * layer + q]);
     if (!(st = this->WriteLayer(k, values)))
       return st;
   }

@@ -454,9 +454,11 @@ Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceF
       std::ostringstream note;
       note.precision(3);
       note << 100.0 * accel->ActiveFraction() << " % of the medium's points are thick and scattering"
-           << " enough for the correction (opacity x albedo x (1 - g) >= " << kSyntheticMinScatteringOpacity << ")";
+           << " enough for the correction (opacity x albedo x (1 - g) >= " << kSyntheticMinScatteringOpacity
+           << "), " << 100.0 * accel->SlowFraction() << " % also slow for plain sweeps (opacity x (1 - albedo) <= "
+           << kSyntheticMaxAbsorptionOpacity << ")";
       if (options.acceleration == IterationAcceleration::Auto &&
-          accel->ActiveFraction() < kSyntheticMinActiveFraction)
+          accel->SlowFraction() < kSyntheticMinActiveFraction)
       {
         report.accelerationNote = "Auto: off, " + note.str();
         accel.reset();

@@ -29,10 +29,12 @@ struct Outputs
   rte::IterationReport report;
 };
 
-bool Run(rte::Backend& backend, const rte::Scene& scene, Outputs& out, int iterations)
+bool Run(rte::Backend& backend, const rte::Scene& scene, Outputs& out, int iterations,
+  rte::IterationAcceleration acceleration)
 {
   rte::PipelineOptions po;
   po.iteration.maxIterations = iterations;
+  po.iteration.acceleration = acceleration;
   po.iteration.tolerance = 0.0;
   rte::PipelineResult res;
   rte::Status st = rte::RunPipeline(backend, scene, po, res);
@@ -59,15 +61,26 @@ bool Run(rte::Backend& backend, const rte::Scene& scene, Outputs& out, int itera
   return true;
 }
 
-void Compare(rte::Backend& cpu, rte::Backend& other, const char* name, const rte::Scene& scene)
+// The same algorithm on both backends: plain sweeps, and the diffusion synthetic acceleration
+// (the CPU corrects in place, the GPU backends through IterationSession's generic
+// MeanRadiance / AddIsotropic), each for a fixed number of iterations.
+void Compare(rte::Backend& cpu, rte::Backend& other, const char* sceneName, const rte::Scene& scene,
+  rte::IterationAcceleration acceleration)
 {
   Outputs a, b;
   const int iterations = 40;
-  if (!Run(cpu, scene, a, iterations) || !Run(other, scene, b, iterations))
+  const std::string label = std::string(sceneName) +
+    (acceleration == rte::IterationAcceleration::Off ? ", plain" : ", accelerated");
+  const char* name = label.c_str();
+  if (!Run(cpu, scene, a, iterations, acceleration) ||
+    !Run(other, scene, b, iterations, acceleration))
   {
     RTE_CHECK(false, "%s: a run failed", name);
     return;
   }
+  RTE_CHECK(a.report.acceleration == b.report.acceleration,
+    "%s: the two backends ran different iterations (%d vs %d)", name,
+    static_cast<int>(a.report.acceleration), static_cast<int>(b.report.acceleration));
   const double tol = 1e-4;
   struct Item
   {
@@ -92,6 +105,12 @@ void Compare(rte::Backend& cpu, rte::Backend& other, const char* name, const rte
              name, tol, items[0].err, items[1].err, items[2].err, items[3].err, items[4].err,
              items[5].err, items[6].err, iterations, b.report.residual, a.report.residual);
   RTE_CHECK(resErr < 1e-2, "%s: final residual differs by %.2e relative", name, resErr);
+}
+
+void CompareBoth(rte::Backend& cpu, rte::Backend& other, const char* name, const rte::Scene& scene)
+{
+  Compare(cpu, other, name, scene, rte::IterationAcceleration::Off);
+  Compare(cpu, other, name, scene, rte::IterationAcceleration::Synthetic);
 }
 
 // A backend that reports little memory: the stages must refuse before allocating.
@@ -163,13 +182,13 @@ int main(int argc, char** argv)
   o.dims = { { 24, 24, 24 } };
   o.extinction = 0.3;
   o.albedo = 0.9;
-  Compare(*cpu, *other, "homogeneous g=0", rte::MakeScene(rte::SceneKind::HomogeneousCube, o));
+  CompareBoth(*cpu, *other, "homogeneous g=0", rte::MakeScene(rte::SceneKind::HomogeneousCube, o));
   o.anisotropy = 0.8;
-  Compare(*cpu, *other, "homogeneous g=0.8", rte::MakeScene(rte::SceneKind::HomogeneousCube, o));
+  CompareBoth(*cpu, *other, "homogeneous g=0.8", rte::MakeScene(rte::SceneKind::HomogeneousCube, o));
   rte::SceneOptions c;
   c.dims = { { 32, 28, 20 } };
   rte::Scene cloud = rte::MakeScene(rte::SceneKind::Cloud, c);
-  Compare(*cpu, *other, "heterogeneous cloud", cloud);
+  CompareBoth(*cpu, *other, "heterogeneous cloud", cloud);
   rte::PointLight l2, l3;
   l2.position = { { 20.0, 14.0, 10.0 } };
   l2.power = 300.0;
@@ -177,7 +196,7 @@ int main(int argc, char** argv)
   l3.power = 800.0;
   cloud.lights.push_back(l2);
   cloud.lights.push_back(l3);
-  Compare(*cpu, *other, "cloud, three lights", cloud);
+  CompareBoth(*cpu, *other, "cloud, three lights", cloud);
 
   // memory check: refused with both numbers
   SmallBackend small(*other);

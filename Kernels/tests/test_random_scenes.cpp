@@ -215,8 +215,11 @@ int main(int argc, char** argv)
     }
     if (kind != rte::BackendKind::CPU)
     {
+      // the same algorithm on the CPU: Auto accelerates only there, so ask for what ran here
+      rte::PipelineOptions same = d.options;
+      same.iteration.acceleration = r.report.acceleration;
       rte::PipelineResult q;
-      st = rte::RunPipeline(*cpu, d.scene, d.options, q);
+      st = rte::RunPipeline(*cpu, d.scene, same, q);
       if (st)
       {
         const double e = std::max(RelativeL2(r.radiance.data, q.radiance.data),

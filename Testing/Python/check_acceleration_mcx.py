@@ -8,7 +8,8 @@ is then about 1e-9 x rho / (1 - rho), below 1e-6 at rho = 0.999), and with the d
 synthetic acceleration (--acceleration synthetic) to 1e-7, the floor of the accelerated residual
 (rte/Acceleration.h). The total fluence of the two must agree to TOLERANCE in relative L2 over
 the whole grid. Scenes where the acceleration does not apply (thin, forward scattering) run the
-plain iteration both times; the script says so and checks they agree exactly.
+plain iteration both times (to the two tolerances); the script says so, and they must agree
+to TOLERANCE as well.
 Prints, per scene, the iteration counts, whether the acceleration ran, the difference and the
 tolerance; exits 1 if any scene fails.
 """
@@ -60,13 +61,13 @@ def main():
             diff = float(np.linalg.norm(fast - plain) / np.linalg.norm(plain))
             on = fi["acceleration"] != "Off"
             ok = diff <= TOLERANCE and pi["stop"] == "Converged" and fi["stop"] == "Converged"
-            if not on:
-                ok = ok and diff == 0.0
             failures += 0 if ok else 1
             print("%-16s plain %5d iterations (%s), accelerated %4d (%s, %s, %d corrections): "
-                  "relative L2 difference %.2e (tolerance %.0e) %s"
+                  "relative L2 difference %.2e (tolerance %.0e) %s%s"
                   % (name, pi["iterations"], pi["stop"], fi["iterations"], fi["stop"], fi["acceleration"],
-                     fi["acceleration_solves"], diff, TOLERANCE, "ok" if ok else "FAIL"))
+                     fi["acceleration_solves"], diff, TOLERANCE, "ok" if ok else "FAIL",
+                     "" if on else " (no point qualifies for the correction: plain both times, to 1e-9"
+                     " and to 1e-7; %s)" % fi.get("acceleration_note", "")))
             sys.stdout.flush()
     print("%d scene(s) failed" % failures if failures else "all scenes agree")
     return 1 if failures else 0

@@ -34,7 +34,7 @@
 // sigma_t h = 5, a = 0.99, against 0.036 at g = 0) and the correction made the hard cases rise,
 // go negative and, on 3 slabs at K = 4, diverge. Those cells get none (they are Dirichlet cells
 // of A). A transport-corrected (similarity) iteration, g' = 0, would let it act there (issue 13).
-// A direction that the correction would make negative is set to 0 (IterationSession::AddIsotropic).
+// The correction is added without a limiter (CorrectedRadiance says why).
 // A is symmetric positive definite; it is solved to a loose relative tolerance (1e-3: the next
 // sweep corrects what is left) by conjugate gradients preconditioned by an aggregation multigrid
 // V-cycle that keeps the two sub-lattices apart on every level.
@@ -63,8 +63,14 @@ const char* IterationAccelerationName(IterationAcceleration a);
 
 // The cells that get the correction: alpha a (1 - g) at or above this.
 constexpr double kSyntheticMinScatteringOpacity = 0.3;
+// Auto counts only the corrected points where the plain sweep is slow: its isotropic eigenvalue
+// 1 - alpha (1 - a) at or above 0.8 (more than 10 sweeps per decade), i.e. alpha (1 - a) <= 0.2.
+// Where the plain sweep is fast, a correction (about 1.5 sweeps' time at 64^3 here) does not pay:
+// measured at sigma_t h = 1 on 64^3 (rte_accel_bench, BENCHMARKS.md): albedo 0.5 (alpha (1 - a)
+// = 0.38) 3x slower accelerated, albedo 0.9 (0.076) 1.7x faster, 0.99 16x faster.
+constexpr double kSyntheticMaxAbsorptionOpacity = 0.2;
 // Auto turns the acceleration on when at least this fraction of the medium's points (sigma_t > 0)
-// get the correction and the backend is the CPU one (OpenCL and CUDA read the scalar moment back
+// get the correction and are slow (above), and the backend is the CPU one (OpenCL and CUDA read the scalar moment back
 // and write the correction layer by layer per accelerated sweep: a device-side correction is
 // still to come, issue 14).
 constexpr double kSyntheticMinActiveFraction = 0.01;
@@ -73,6 +79,19 @@ constexpr double kSyntheticMinActiveFraction = 0.01;
 // computed from a float radiance, and its amplification of the change (up to 1 / (1 - albedo))
 // puts a floor of about 5e-8 under the accelerated residual (measured at albedo 1 on 48^3).
 constexpr double kSyntheticResidualFloor = 1e-7;
+
+// One direction's radiance after the isotropic correction c (IterationSession::AddIsotropic):
+// value + c, unlimited. The iteration stays linear, so its fixed point is the plain iteration's,
+// negative values included (the bootstrap's source, rte/Diffusion.h, makes some fixed points
+// negative). A limiter that cut at 0 (max(value + c, 0), and also one that only kept non-negative
+// values from going negative) is not linear: each sweep it adds energy where the fixed point is
+// near or below 0, and the correction amplifies it up to 1 / (1 - a): the bootstrapped inclusion
+// scene reached 1e11 after 160 sweeps. An intermediate iterate may go slightly negative; the
+// converged one has what the plain iteration has.
+inline float CorrectedRadiance(float value, float correction)
+{
+  return value + correction;
+}
 
 // The lattice diffusion coefficient D_L above (lattice-index units per sweep) for one cell.
 double LatticeDiffusionCoefficient(double alpha, double albedo, double g, bool midpoint);
@@ -88,6 +107,9 @@ public:
   // Points that get the correction, and their fraction of the points with sigma_t > 0.
   std::size_t ActivePoints() const;
   double ActiveFraction() const;
+  // The fraction of the medium's points that get the correction and where the plain sweep is slow
+  // (alpha (1 - a) <= kSyntheticMaxAbsorptionOpacity): what Auto decides on.
+  double SlowFraction() const;
   std::size_t Points() const;
   // The correction c per grid point from the mean change r of one sweep per grid point (both
   // whole grid; 0 is returned where a point gets no correction). Returns the conjugate-gradient

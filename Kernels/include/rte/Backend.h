@@ -97,7 +97,7 @@ public:
   // layer through ReadLayer; a backend may do it in place.
   virtual Status MeanRadiance(std::vector<float>& mean);
   // Add correction[p] to every direction of the current radiance at each stored point (ghost
-  // layers included); a direction it would make negative is set to 0. The default goes through
+  // layers included), limited as rte::CorrectedRadiance says (Acceleration.h). The default goes through
   // ReadLayer / WriteLayer.
   virtual Status AddIsotropic(const std::vector<float>& correction);
 };

@@ -1,4 +1,5 @@
 // The CPU backend: multithreaded loops around the per-point bodies of rte/Physics.h.
+#include "rte/Acceleration.h"
 #include "rte/Backend.h"
 #include "rte/Physics.h"
 
@@ -397,7 +398,7 @@ public:
       {
         float* to = this->Cur + d * this->Stride;
         for (std::size_t p = b0; p < b1; ++p)
-          to[p] = std::max(to[p] + correction[p], 0.0f);
+          to[p] = CorrectedRadiance(to[p], correction[p]);
       }
     });
     return Status::Success();
