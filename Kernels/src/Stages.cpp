@@ -649,16 +649,22 @@ Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceF
         rec.mediaFluenceSum = RTE_DIR_WEIGHT * sums[1];
         rec.residual = sums[1] > 0.0 ? sums[0] / sums[1] : 0.0;
         rec.seconds = Since(t0);
-        if (!report.history.empty())
+        // The contraction rate: plain sweeps from the previous residual; accelerated ones over
+        // the last 3 residuals (their per-sweep ratio oscillates, e.g. 0.55 0.46 0.69 at albedo
+        // 0.99 on 40^3, while its 3-sweep mean holds within a few %).
+        const std::size_t window = rec.accelerated ? 3 : 1;
+        const double settled = rec.accelerated ? 0.05 : 0.01;
+        if (report.history.size() >= window)
         {
-          const ConvergenceRecord& prev = report.history.back();
+          const ConvergenceRecord& prev = report.history[report.history.size() - window];
           const int gap = rec.iteration - prev.iteration;
           if (prev.change > 0.0 && rec.change > 0.0 && gap > 0)
           {
             const double rho = std::pow(rec.change / prev.change, 1.0 / gap);
-            // only once the rate has settled (within 1% of the previous one): before that the
-            // iteration is still carrying light across the grid and the rate says nothing
-            if (rho < 1.0 && lastRho > 0.0 && std::fabs(rho - lastRho) <= 0.01 * rho)
+            // only once the rate has settled (within 1% of the previous one, 5% accelerated):
+            // before that the iteration is still carrying light across the grid and the rate
+            // says nothing
+            if (rho < 1.0 && lastRho > 0.0 && std::fabs(rho - lastRho) <= settled * rho)
               rec.iterationError = rec.residual * rho / (1.0 - rho);
             lastRho = rho;
           }

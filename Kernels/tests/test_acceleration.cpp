@@ -8,7 +8,9 @@
 //  3. albedo 1 (conservative, a vacuum boundary), a void next to a 1e4 jump in sigma_t, and a
 //     thin medium (where the acceleration must leave the iteration alone), each against the plain
 //     iteration;
-//  4. 2 slabs at K = 1 (the same sweeps as one rank) and 3 slabs at K = 4.
+//  4. 2 slabs at K = 1 (the same sweeps as one rank) and 3 slabs at K = 4;
+//  5. the convergence table's error estimate against the true distance, accelerated;
+//  6. the bootstrap (negative source terms): accelerated and plain agree.
 // Every check prints its measured value next to its tolerance.
 #include "Check.h"
 
@@ -20,7 +22,9 @@
 #include "rte/Slabs.h"
 
 #include <complex>
+#include <cstdio>
 #include <cmath>
+#include <string>
 #include <vector>
 
 namespace
@@ -111,10 +115,11 @@ struct Run
 };
 
 Run Solve(rte::Backend& backend, const rte::Scene& scene, rte::IterationAcceleration a,
-          double tolerance, int maxIterations)
+          double tolerance, int maxIterations, bool bootstrap = false)
 {
   Run run;
   rte::PipelineOptions po;
+  po.initial.bootstrap = bootstrap;
   po.iteration.acceleration = a;
   po.iteration.tolerance = tolerance;
   po.iteration.maxIterations = maxIterations;
@@ -159,6 +164,91 @@ void Compare(rte::Backend& backend, const char* name, const rte::Scene& scene, d
             name, fast.r.report.iterations, maxAccelerated);
   const std::size_t bad = Negatives(fast.r.radiance.data);
   RTE_CHECK(bad == 0, "%s: %zu negative or non-finite radiance values", name, bad);
+}
+
+// The convergence table's iteration-error estimate (residual x rho / (1 - rho)) of the accelerated
+// iteration against its true distance from the converged solution (relative L1, as in
+// Kernels.Physics for the plain iteration): within a factor 3 wherever it is given, and given by
+// iteration 12.
+void CheckErrorEstimate(rte::Backend& backend, const rte::Scene& scene)
+{
+  Run converged = Solve(backend, scene, rte::IterationAcceleration::Synthetic, 1e-7, 2000);
+  if (!converged.ok)
+    return;
+  for (int its : { 6, 9, 12, 15 })
+  {
+    Run r = Solve(backend, scene, rte::IterationAcceleration::Synthetic, 0.0, its);
+    if (!r.ok)
+      return;
+    double num = 0.0, den = 0.0;
+    for (std::size_t i = 0; i < r.r.radiance.data.size(); ++i)
+    {
+      num += std::fabs(static_cast<double>(r.r.radiance.data[i]) - converged.r.radiance.data[i]);
+      den += std::fabs(static_cast<double>(converged.r.radiance.data[i]));
+    }
+    const double truth = num / den;
+    const double estimate = r.r.report.history.back().iterationError;
+    const bool marked = r.r.report.history.back().accelerated;
+    if (its == 15)
+    {
+      std::string rates;
+      const auto& h = r.r.report.history;
+      for (std::size_t i = 1; i < h.size(); ++i)
+      {
+        char b[32];
+        std::snprintf(b, sizeof b, " %.3f", h[i].change / h[i - 1].change);
+        rates += b;
+      }
+      RTE_REPORT("accelerated change ratios per iteration:%s", rates.c_str());
+    }
+    RTE_REPORT("accelerated, after %d iterations: true iteration error %.3e, estimate %.3e (ratio %.2f, "
+               "tolerance 1/3 .. 3); the table marks the iteration accelerated: %s",
+               its, truth, estimate, estimate > 0.0 ? estimate / truth : -1.0, marked ? "yes" : "no");
+    RTE_CHECK(marked, "iteration %d is not marked accelerated in the convergence table", its);
+    if (its >= 12)
+      RTE_CHECK(estimate > 0.0, "no iteration-error estimate after %d accelerated iterations", its);
+    if (truth > 1e-6 && estimate > 0.0)
+      RTE_CHECK(estimate > truth / 3.0 && estimate < 3.0 * truth,
+                "accelerated iteration-error estimate %.3e vs true %.3e after %d iterations", estimate,
+                truth, its);
+  }
+}
+
+// The bootstrap (rte/Diffusion.h) gives a source with negative entries and a fixed point with
+// negative values; a limited correction diverged there (1e11 after 160 sweeps on the MCX
+// inclusion scene). Accelerated and plain must converge to the same solution.
+void CheckBootstrap(rte::Backend& backend)
+{
+  const int n = 40;
+  rte::Scene s = rtetest::Cube(n, 1.0, 0.99);
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i)
+      {
+        const double dx = i - 26.0, dy = j - 20.0, dz = k - 20.0;
+        if (dx * dx + dy * dy + dz * dz < 64.0)
+          s.medium.extinction[(static_cast<std::size_t>(k) * n + j) * n + i] = 10.0f; // a dense ball
+      }
+  s.lights[0].position = { { 10.0, 20.0, 20.0 } }; // outside it
+  Run plain = Solve(backend, s, rte::IterationAcceleration::Off, 1e-9, 20000, true);
+  Run fast = Solve(backend, s, rte::IterationAcceleration::Synthetic, 1e-7, 2000, true);
+  if (!plain.ok || !fast.ok)
+    return;
+  const double diff = rte::RelativeL2(fast.r.radiance.data, plain.r.radiance.data);
+  std::size_t negative = 0;
+  for (float v : plain.r.radiance.data)
+    negative += v < 0.0f ? 1 : 0;
+  RTE_REPORT("bootstrapped, dense ball beside the light, 40^3: plain %d iterations (to 1e-9), "
+             "accelerated %d (to 1e-7, %s); %zu negative radiance values in the plain solution; "
+             "relative L2 difference %.2e (tolerance 1e-5)",
+             plain.r.report.iterations, fast.r.report.iterations,
+             rte::StopReasonName(fast.r.report.reason), negative, diff);
+  RTE_CHECK(fast.r.initial.bootstrapped, "the bootstrap did not run");
+  RTE_CHECK(fast.r.report.reason == rte::StopReason::Converged, "bootstrapped, accelerated: %s",
+            rte::StopReasonName(fast.r.report.reason));
+  RTE_CHECK(diff <= 1e-5, "bootstrapped: accelerated and plain differ by %.2e", diff);
+  RTE_CHECK(fast.r.report.iterations <= 100, "bootstrapped: %d accelerated iterations (at most 100)",
+            fast.r.report.iterations);
 }
 
 void CheckSlabs(const rte::Scene& scene)
@@ -228,5 +318,8 @@ int main()
           4000, false);
   // 4. slabs
   CheckSlabs(rtetest::Cube(32, 1.0, 0.99));
+  // 5. the convergence table's error estimate; 6. the bootstrap's negative source
+  CheckErrorEstimate(*cpu, rtetest::Cube(40, 1.0, 0.99));
+  CheckBootstrap(*cpu);
   return RTE_TEST_RESULT();
 }
