@@ -2,6 +2,9 @@
 #include "rte/Acceleration.h"
 
 #include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <string>
 #include <cstdio>
 #include <cstdlib>
 
@@ -28,23 +31,72 @@ std::string FormatBytes(std::size_t bytes)
   return buf;
 }
 
+namespace
+{
+// RTE_MAX_MEMORY (bytes) caps what the solver may use, e.g. on a shared machine.
+Status ApplyMemoryCap(std::size_t& have)
+{
+  const char* env = std::getenv("RTE_MAX_MEMORY");
+  if (!env)
+    return Status::Success();
+  char* end = nullptr;
+  const double limit = std::strtod(env, &end);
+  while (end && (*end == ' ' || *end == '\t'))
+    ++end;
+  if (end == env || (end && *end != '\0') || !(limit >= 1.0) || !std::isfinite(limit))
+  {
+    return Status::Error(ErrorCode::InvalidProperty,
+      std::string("the environment variable RTE_MAX_MEMORY is '") + env +
+        "': it must be a positive number of bytes (e.g. 8e9), or unset");
+  }
+  if (limit < static_cast<double>(have))
+    have = static_cast<std::size_t>(limit);
+  return Status::Success();
+}
+} // namespace
+
+std::size_t HostAvailableMemory()
+{
+  std::ifstream meminfo("/proc/meminfo");
+  std::string key;
+  std::size_t value = 0;
+  std::string unit;
+  while (meminfo >> key >> value >> unit)
+  {
+    if (key == "MemAvailable:")
+    {
+      return value * 1024;
+    }
+  }
+  return static_cast<std::size_t>(1) << 40;
+}
+
 Status CheckMemory(const Backend& backend, const char* stage, std::size_t needed)
 {
   std::size_t have = backend.AvailableMemory();
-  // RTE_MAX_MEMORY (bytes) caps what the solver may use, e.g. on a shared machine
-  if (const char* env = std::getenv("RTE_MAX_MEMORY"))
-  {
-    const double limit = std::atof(env);
-    if (limit > 0.0 && limit < static_cast<double>(have))
-    {
-      have = static_cast<std::size_t>(limit);
-    }
-  }
+  Status st = ApplyMemoryCap(have);
+  if (!st)
+    return st;
   if (needed > have)
   {
     return Status::Error(ErrorCode::OutOfMemory,
       std::string(stage) + " needs " + FormatBytes(needed) + " but " + backend.Description() +
         " has " + FormatBytes(have) + " available");
+  }
+  return Status::Success();
+}
+
+Status CheckHostMemory(const char* what, std::size_t needed)
+{
+  std::size_t have = HostAvailableMemory();
+  Status st = ApplyMemoryCap(have);
+  if (!st)
+    return st;
+  if (needed > have)
+  {
+    return Status::Error(ErrorCode::OutOfMemory,
+      std::string(what) + " needs " + FormatBytes(needed) + " of host memory but " +
+        FormatBytes(have) + " is available");
   }
   return Status::Success();
 }

@@ -443,13 +443,36 @@ Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceF
         st = GatherWholeProblem(problem, *communicator, nullptr, gathered, nullptr);
         whole = &gathered;
       }
+      // the operator, its multigrid and the solve's vectors live on the host: about
+      // kSyntheticBytesPerPoint per point of the whole grid, on every rank
+      bool fits = true;
       if (st)
+      {
+        const Status mem = CheckHostMemory("the synthetic acceleration (Acceleration)",
+          kSyntheticBytesPerPoint * whole->StoredPoints());
+        if (!mem && mem.code == ErrorCode::OutOfMemory &&
+            options.acceleration == IterationAcceleration::Auto)
+        {
+          fits = false;
+          report.accelerationNote = "Auto: off, " + mem.message;
+        }
+        else
+          st = mem;
+      }
+      if (distributed)
+        fits = communicator->AllAgree(fits);
+      if (!fits && report.accelerationNote.empty())
+        report.accelerationNote = "Auto: off, another rank lacks the host memory for the synthetic acceleration";
+      if (st && fits)
         st = SyntheticAcceleration::Create(*whole, options.quadrature, 0, accel);
       if (distributed && !communicator->AllAgree(st.Ok()) && st)
         st = Status::Error(ErrorCode::CommunicationError,
           "the synthetic acceleration failed on another rank (see that rank's message)");
       if (!st)
         return st;
+    }
+    if (accel)
+    {
       report.acceleratedFraction = accel->ActiveFraction();
       std::ostringstream note;
       note.precision(3);

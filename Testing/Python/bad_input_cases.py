@@ -4,6 +4,7 @@ session working. Shared by test_bad_input.py (pvbatch) and pvserver_client.py (a
 
 Each case is (group, name, build(ns) -> proxy, expected substrings of the error).
 """
+import os
 
 
 def _scene(ns, **kw):
@@ -116,4 +117,12 @@ out.SetSpacing(1.0, -1.0, 1.0)
     ("resources", "grid too large for the memory (RTE_MAX_MEMORY=1e6)",
      lambda ns: _init(ns, _scene(ns, Dimensions=[40, 40, 40]), ExtinctionArray=["POINTS", "Extinction"]),
      ["needs", "1000000 bytes", "available"]),
+    ("resources", "RTE_MAX_MEMORY=lots (not a number of bytes)",
+     lambda ns: (os.environ.__setitem__("RTE_MAX_MEMORY", "lots"),
+                 _init(ns, _scene(ns, Dimensions=[12, 12, 8]), ExtinctionArray=["POINTS", "Extinction"]))[1],
+     ["RTE_MAX_MEMORY is 'lots'", "positive number of bytes"]),
+    ("resources", "RTE_MAX_MEMORY=-5",
+     lambda ns: (os.environ.__setitem__("RTE_MAX_MEMORY", "-5"),
+                 _init(ns, _scene(ns, Dimensions=[12, 12, 8]), ExtinctionArray=["POINTS", "Extinction"]))[1],
+     ["RTE_MAX_MEMORY is '-5'"]),
 ]

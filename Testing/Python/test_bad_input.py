@@ -49,6 +49,8 @@ for group, name, build, expected in bad_input_cases.CASES:
                   shown[shown.find("ERR"):][:260] if "ERR" in shown else shown, "contains %s" % expected)
     rtetest.check(points == 0, "%s: no output" % name, points, 0)
     Delete(proxy)
+    if args.group == "resources":
+        os.environ["RTE_MAX_MEMORY"] = "1e6"  # a case may have set its own
 
 if args.group == "resources":
     os.environ.pop("RTE_MAX_MEMORY")

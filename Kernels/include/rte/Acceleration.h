@@ -44,6 +44,7 @@
 #include "rte/Problem.h"
 #include "rte/Status.h"
 
+#include <cstddef>
 #include <memory>
 #include <string>
 #include <vector>
@@ -74,6 +75,10 @@ constexpr double kSyntheticMaxAbsorptionOpacity = 0.2;
 // and write the correction layer by layer per accelerated sweep: a device-side correction is
 // still to come, issue 14).
 constexpr double kSyntheticMinActiveFraction = 0.01;
+
+// Host memory the acceleration needs per point of the whole grid (the 12-neighbour operator, its
+// multigrid, the solve's vectors and the mean radiances; measured 105 bytes per point on 96^3).
+constexpr std::size_t kSyntheticBytesPerPoint = 120;
 
 // Below this relative residual the correction stops and plain sweeps go on: the correction is
 // computed from a float radiance, and its amplification of the change (up to 1 / (1 - albedo))

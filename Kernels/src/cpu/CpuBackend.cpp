@@ -22,22 +22,6 @@ namespace rte
 namespace
 {
 
-std::size_t HostAvailableMemory()
-{
-  std::ifstream meminfo("/proc/meminfo");
-  std::string key;
-  std::size_t value = 0;
-  std::string unit;
-  while (meminfo >> key >> value >> unit)
-  {
-    if (key == "MemAvailable:")
-    {
-      return value * 1024;
-    }
-  }
-  return static_cast<std::size_t>(1) << 40;
-}
-
 int DefaultThreads(int requested)
 {
   if (requested > 0)
