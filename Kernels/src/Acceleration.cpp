@@ -4,6 +4,7 @@
 #include "cpu/ThreadPool.h"
 
 #include <algorithm>
+#include <cstddef>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -124,9 +125,11 @@ struct Stencil
         out[p] = d[p] * in[p];
       for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
       {
+        // signed indices: p - s and p + s may lie in the guard before the grid (in[-guard..])
         const float* g = this->G[m].v;
-        const long s = this->step[m];
-        for (std::size_t p = b0; p < b1; ++p)
+        const std::ptrdiff_t s = this->step[m];
+        const std::ptrdiff_t e = static_cast<std::ptrdiff_t>(b1);
+        for (std::ptrdiff_t p = static_cast<std::ptrdiff_t>(b0); p < e; ++p)
           out[p] -= g[p] * in[p + s] + g[p - s] * in[p - s];
       }
     });

@@ -131,7 +131,7 @@ Status IterationSession::MeanRadiance(std::vector<float>& mean)
   return Status::Success();
 }
 
-Status IterationSession::AddIsotropic(const std::vector<float>& correction)
+Status IterationSession::AddIsotropic(const std::vector<float>& correction, bool nonNegative)
 {
   std::vector<float> values;
   Status st = this->ReadLayer(0, values);
@@ -148,7 +148,8 @@ Status IterationSession::AddIsotropic(const std::vector<float>& correction)
     for (int d = 0; d < RTE_NUM_DIRS; ++d)
       for (std::size_t q = 0; q < layer; ++q)
         values[d * layer + q] =
-          CorrectedRadiance(values[d * layer + q], correction[static_cast<std::size_t>(k) * layer + q]);
+          CorrectedRadiance(values[d * layer + q], correction[static_cast<std::size_t>(k) * layer + q],
+            nonNegative);
     if (!(st = this->WriteLayer(k, values)))
       return st;
   }

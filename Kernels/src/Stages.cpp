@@ -499,6 +499,20 @@ Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceF
     }
     report.accelerationSeconds += Since(ta);
   }
+  // the correction cuts at 0 unless the source has negative values (the bootstrap's; see
+  // rte::CorrectedRadiance): the same choice on every rank
+  bool sourceNonNegative = true;
+  if (accel)
+  {
+    for (float v : source.data)
+      if (v < 0.0f)
+      {
+        sourceNonNegative = false;
+        break;
+      }
+    if (distributed)
+      sourceNonNegative = communicator->AllAgree(sourceNonNegative);
+  }
   std::vector<float> meanBefore, meanAfter, correctionStored, correctionGlobal;
   std::vector<double> meanChange;
   bool haveMeanBefore = false;
@@ -542,7 +556,7 @@ Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceF
       for (std::size_t q = 0; q < layer; ++q)
         correctionStored[static_cast<std::size_t>(k) * layer + q] =
           correctionGlobal[static_cast<std::size_t>(k + lat.kGlobal) * layer + q];
-    s = session->AddIsotropic(correctionStored);
+    s = session->AddIsotropic(correctionStored, sourceNonNegative);
     // the mean the next sweep starts from, when it is the next one accelerated
     meanBefore.swap(meanAfter);
     for (std::size_t p = 0; p < meanBefore.size(); ++p)

@@ -34,7 +34,8 @@
 // sigma_t h = 5, a = 0.99, against 0.036 at g = 0) and the correction made the hard cases rise,
 // go negative and, on 3 slabs at K = 4, diverge. Those cells get none (they are Dirichlet cells
 // of A). A transport-corrected (similarity) iteration, g' = 0, would let it act there (issue 13).
-// The correction is added without a limiter (CorrectedRadiance says why).
+// A direction the correction would make negative is cut at 0 unless the source has negative
+// values (CorrectedRadiance says why).
 // A is symmetric positive definite; it is solved to a loose relative tolerance (1e-3: the next
 // sweep corrects what is left) by conjugate gradients preconditioned by an aggregation multigrid
 // V-cycle that keeps the two sub-lattices apart on every level.
@@ -85,17 +86,18 @@ constexpr std::size_t kSyntheticBytesPerPoint = 120;
 // puts a floor of about 5e-8 under the accelerated residual (measured at albedo 1 on 48^3).
 constexpr double kSyntheticResidualFloor = 1e-7;
 
-// One direction's radiance after the isotropic correction c (IterationSession::AddIsotropic):
-// value + c, unlimited. The iteration stays linear, so its fixed point is the plain iteration's,
-// negative values included (the bootstrap's source, rte/Diffusion.h, makes some fixed points
-// negative). A limiter that cut at 0 (max(value + c, 0), and also one that only kept non-negative
-// values from going negative) is not linear: each sweep it adds energy where the fixed point is
-// near or below 0, and the correction amplifies it up to 1 / (1 - a): the bootstrapped inclusion
-// scene reached 1e11 after 160 sweeps. An intermediate iterate may go slightly negative; the
-// converged one has what the plain iteration has.
-inline float CorrectedRadiance(float value, float correction)
+// One direction's radiance after the isotropic correction c (IterationSession::AddIsotropic).
+// nonNegative (the source has no negative value, so the fixed point has none): max(value + c, 0),
+// so that no iterate shows a negative radiance after a fixed number of iterations; near the fixed
+// point c -> 0 and the cut is idle. Otherwise (the bootstrap's source, rte/Diffusion.h, has
+// negative values and so has the fixed point): value + c, unlimited, so the iteration stays
+// linear. Cutting there adds energy every sweep where the fixed point is near or below 0, and the
+// correction amplifies it up to 1 / (1 - a): the bootstrapped MCX inclusion scene reached 1e11
+// after 160 sweeps with the cut, and converges in 16 iterations without it.
+inline float CorrectedRadiance(float value, float correction, bool nonNegative)
 {
-  return value + correction;
+  const float v = value + correction;
+  return nonNegative && v < 0.0f ? 0.0f : v;
 }
 
 // The lattice diffusion coefficient D_L above (lattice-index units per sweep) for one cell.

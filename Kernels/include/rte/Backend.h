@@ -97,9 +97,10 @@ public:
   // layer through ReadLayer; a backend may do it in place.
   virtual Status MeanRadiance(std::vector<float>& mean);
   // Add correction[p] to every direction of the current radiance at each stored point (ghost
-  // layers included), limited as rte::CorrectedRadiance says (Acceleration.h). The default goes through
+  // layers included), as rte::CorrectedRadiance says (Acceleration.h; nonNegative: cut at 0).
+  // The default goes through
   // ReadLayer / WriteLayer.
-  virtual Status AddIsotropic(const std::vector<float>& correction);
+  virtual Status AddIsotropic(const std::vector<float>& correction, bool nonNegative);
 };
 
 struct RenderInputs

@@ -371,7 +371,7 @@ public:
     return Status::Success();
   }
 
-  Status AddIsotropic(const std::vector<float>& correction) override
+  Status AddIsotropic(const std::vector<float>& correction, bool nonNegative) override
   {
     if (correction.size() != this->Points)
     {
@@ -382,7 +382,7 @@ public:
       {
         float* to = this->Cur + d * this->Stride;
         for (std::size_t p = b0; p < b1; ++p)
-          to[p] = CorrectedRadiance(to[p], correction[p]);
+          to[p] = CorrectedRadiance(to[p], correction[p], nonNegative);
       }
     });
     return Status::Success();
