@@ -11,10 +11,12 @@
 #include "vtkPointData.h"
 #include "vtkStreamingDemandDrivenPipeline.h"
 
+#include "rte/Backend.h"
 #include "rte/Scenes.h"
 
 #include <algorithm>
 #include <cmath>
+#include <new>
 
 vtkStandardNewMacro(vtkRTESceneSource);
 
@@ -81,8 +83,41 @@ int vtkRTESceneSource::RequestData(
   }
   const int zBegin = std::max(0, update[4]);
   const int zEnd = std::min(o.dims[2], update[5] + 1);
-  const rte::Scene scene =
-    rte::MakeSceneLayers(static_cast<rte::SceneKind>(this->Scene), o, zBegin, zEnd);
+  // refuse before allocating: the scene's three float arrays are built in the core and copied
+  // into the output (6 floats per point at the peak)
+  const double points = static_cast<double>(o.dims[0]) * o.dims[1] * std::max(0, zEnd - zBegin);
+  const double needed = 24.0 * points;
+  const double available = static_cast<double>(rte::HostMemoryForInputs());
+  if (needed > available)
+  {
+    vtkErrorMacro("Dimensions (" << o.dims[0] << ", " << o.dims[1] << ", " << o.dims[2] << ") need "
+                                 << needed / 1e9 << " GB for the scene's arrays on this rank but "
+                                 << available / 1e9 << " GB of memory is available.");
+    return 0;
+  }
+  rte::Scene scene;
+  try
+  {
+    scene = rte::MakeSceneLayers(static_cast<rte::SceneKind>(this->Scene), o, zBegin, zEnd);
+  }
+  catch (const std::bad_alloc&)
+  {
+    vtkErrorMacro("Dimensions (" << o.dims[0] << ", " << o.dims[1] << ", " << o.dims[2]
+                                 << "): the scene's arrays could not be allocated (" << needed / 1e9
+                                 << " GB).");
+    return 0;
+  }
+  for (std::size_t p = 0; p < scene.medium.extinction.size(); ++p)
+  {
+    if (!std::isfinite(scene.medium.extinction[p]))
+    {
+      vtkErrorMacro("Spacing is " << this->Spacing << ": the scene's extinction (its optical "
+                                  << "thickness per voxel divided by Spacing) is "
+                                  << scene.medium.extinction[p]
+                                  << ", beyond the float range; use a larger Spacing (other units).");
+      return 0;
+    }
+  }
 
   output->SetExtent(0, o.dims[0] - 1, 0, o.dims[1] - 1, zBegin, zEnd - 1);
   output->SetSpacing(o.spacing, o.spacing, o.spacing);

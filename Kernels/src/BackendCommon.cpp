@@ -86,6 +86,13 @@ Status CheckMemory(const Backend& backend, const char* stage, std::size_t needed
   return Status::Success();
 }
 
+std::size_t HostMemoryForInputs()
+{
+  std::size_t have = HostAvailableMemory();
+  ApplyMemoryCap(have); // an invalid RTE_MAX_MEMORY is reported by the stages' own checks
+  return have;
+}
+
 Status CheckHostMemory(const char* what, std::size_t needed)
 {
   std::size_t have = HostAvailableMemory();

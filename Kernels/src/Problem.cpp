@@ -203,6 +203,30 @@ Status ValidateScene(const Scene& scene)
           ": it must be finite and >= 0");
     }
   }
+  // The solver works in units of the smallest spacing and the largest power, and writes
+  // fluences (power / length^2) as float: their unit power / h^2 must sit well inside the float
+  // range (FLT_MAX 3.4e38, FLT_MIN 1.2e-38), with room for the peak next to a light and for
+  // sums over the grid. Outside it the outputs would be inf or flush to 0 without a word.
+  double maxPower = 0.0;
+  std::size_t brightest = 0;
+  for (std::size_t l = 0; l < scene.lights.size(); ++l)
+    if (scene.lights[l].power > maxPower)
+    {
+      maxPower = scene.lights[l].power;
+      brightest = l;
+    }
+  if (maxPower > 0.0)
+  {
+    const double unit = maxPower / lengthScale / lengthScale;
+    if (!(unit <= kMaxFluenceUnit) || !(unit >= kMinFluenceUnit))
+    {
+      return Status::Error(ErrorCode::InvalidLight,
+        "light " + std::to_string(brightest) + " power is " + Num(maxPower) + " with a grid spacing of " +
+          Num(lengthScale) + ": fluences of order power / spacing^2 = " + Num(unit) +
+          " are outside the range the float outputs hold (" + Num(kMinFluenceUnit) + " .. " +
+          Num(kMaxFluenceUnit) + "); change the units of LightPower or of the spacing (e.g. mm instead of m)");
+    }
+  }
   return Status::Success();
 }
 

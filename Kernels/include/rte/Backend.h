@@ -166,4 +166,9 @@ std::unique_ptr<Backend> CreateCpuBackend(int threads);
 int CudaDeviceCount();
 std::unique_ptr<Backend> CreateCudaBackendOn(int device, std::string* why);
 
+// The host's available memory in bytes (/proc/meminfo MemAvailable, capped by RTE_MAX_MEMORY
+// when that is a valid number of bytes; 1 TiB when it cannot be read). For callers that size
+// host arrays from user input (the VTK scene source) and must refuse before allocating.
+std::size_t HostMemoryForInputs();
+
 } // namespace rte

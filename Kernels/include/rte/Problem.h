@@ -131,6 +131,11 @@ inline bool StoresWholeGrid(const Problem& problem)
 double MaxOpticalThicknessPerStep(const Problem& problem);
 constexpr double kResolvedOpticalThickness = 2.0;
 
+// The accepted range of the fluence unit power / (smallest spacing)^2 (ValidateScene): the float
+// outputs keep 1e8 of headroom on both sides.
+constexpr double kMaxFluenceUnit = 1e30;
+constexpr double kMinFluenceUnit = 1e-30;
+
 // Check a scene: every precondition the solver relies on, each with its own error code and a
 // message naming the offending quantity and value. Returns the first failure.
 Status ValidateScene(const Scene& scene);
