@@ -637,10 +637,6 @@ Status SyntheticAcceleration::Create(const Problem& problem, InScatterQuadrature
     }
     I.Factor(I.Levels.back());
   }
-  if (const char* e = std::getenv("RTE_DSA_FINE")) I.FineSweeps = std::atoi(e);
-  if (const char* e = std::getenv("RTE_DSA_COARSE")) I.CoarseSweeps = std::atoi(e);
-  if (const char* e = std::getenv("RTE_DSA_CG")) a->MaxIterations = std::atoi(e);
-  if (const char* e = std::getenv("RTE_DSA_TOL")) a->Tolerance = std::atof(e);
   I.Setup = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   out = std::move(a);
   return Status::Success();
