@@ -36,9 +36,9 @@
 // of A). A transport-corrected (similarity) iteration, g' = 0, would let it act there (issue 13).
 // A direction the correction would make negative is cut at 0 unless the source has negative
 // values (CorrectedRadiance says why).
-// A is symmetric positive definite; it is solved to a loose relative tolerance (1e-3: the next
-// sweep corrects what is left) by conjugate gradients preconditioned by an aggregation multigrid
-// V-cycle that keeps the two sub-lattices apart on every level.
+// A is symmetric positive definite; it is solved loosely (by default one conjugate-gradient step,
+// Tolerance / MaxIterations below: the next sweep corrects what is left), preconditioned by an
+// aggregation multigrid V-cycle that keeps the two sub-lattices apart on every level.
 #pragma once
 
 #include "rte/Backend.h"
