@@ -53,6 +53,7 @@ if (RTE_ENABLE_OPENCL)
     set(rte_cl_inputs
       "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/Portability.h"
       "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/Physics.h"
+      "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/SyntheticKernels.h"
       "${CMAKE_CURRENT_SOURCE_DIR}/src/opencl/RteKernels.cl")
     set(rte_cl_embedded "${CMAKE_CURRENT_BINARY_DIR}/RteKernelsSource.cpp")
     string(REPLACE ";" "|" rte_cl_inputs_arg "${rte_cl_inputs}")

@@ -360,6 +360,7 @@ struct SyntheticAcceleration::Impl
   double Setup = 0.0;
   int FineSweeps = 1;   // damped Jacobi sweeps before and after the coarse correction
   int CoarseSweeps = 1;
+  std::unique_ptr<SyntheticOperator> DeviceOp; // DeviceOperator's flat copy, built on demand
 
   void Factor(const Level& c)
   {
@@ -714,6 +715,252 @@ Status SyntheticAcceleration::Correct(const std::vector<double>& meanChange,
     if (I.IsActive[p])
       correction[p] = static_cast<float>(x.v[p] - meanChange[p]);
   return Status::Success();
+}
+
+} // namespace rte
+
+namespace rte
+{
+
+std::size_t SyntheticOperator::DeviceBytes() const
+{
+  const std::size_t n = static_cast<std::size_t>(this->stencil.n);
+  // the operator (6 conductances, diagonal, the active map) and 9 grid vectors
+  std::size_t bytes = n * 4 * (RTE_SYN_STEPS + 2) + n * 4 * 9 + n * 4 /* before */;
+  for (const Coarse& c : this->levels)
+    bytes += 4 * (c.rowStart.size() + c.col.size() + c.cond.size() + c.diag.size() +
+      c.memberStart.size() + c.members.size() + c.parentAggregate.size() + 3 * c.n);
+  return bytes + 4 * this->coarsestInverse.size();
+}
+
+Status SyntheticAcceleration::DeviceOperator(const SyntheticOperator*& out)
+{
+  Impl& I = *this->P;
+  out = nullptr;
+  if (!I.DeviceOp)
+  {
+    std::unique_ptr<SyntheticOperator> op(new SyntheticOperator);
+    const Stencil& F = I.Fine;
+    const std::size_t n = F.n;
+    op->stencil.n = static_cast<long>(n);
+    for (int m = 0; m < RTE_SYN_STEPS; ++m)
+      op->stencil.step[m] = F.step[m];
+    op->G.resize(RTE_SYN_STEPS * n);
+    for (int m = 0; m < RTE_SYN_STEPS; ++m)
+      std::copy(F.G[m].v, F.G[m].v + n, op->G.begin() + m * n);
+    op->diag.assign(F.diag.v, F.diag.v + n);
+    op->active.assign(n, -1);
+    for (std::size_t p = 0; p < n; ++p)
+      if (I.IsActive[p])
+        op->active[p] = I.Levels.empty() ? 0 : I.FineAggregate[p];
+    op->fineSweeps = I.FineSweeps;
+    op->coarseSweeps = I.CoarseSweeps;
+    if (!I.Levels.empty() && I.CoarsestSize > kSyntheticMaxDenseCoarsest)
+    {
+      return Status::Error(ErrorCode::InvalidState,
+        "the synthetic acceleration's coarsest level has " + std::to_string(I.CoarsestSize) +
+          " nodes: more than the " + std::to_string(kSyntheticMaxDenseCoarsest) +
+          " a device-side correction inverts");
+    }
+    for (std::size_t l = 0; l < I.Levels.size(); ++l)
+    {
+      const Level& L = I.Levels[l];
+      SyntheticOperator::Coarse c;
+      c.n = L.n;
+      c.rowStart.assign(L.rowStart.begin(), L.rowStart.end());
+      c.col.assign(L.col.begin(), L.col.end());
+      c.cond = L.cond;
+      c.diag.assign(L.diag.begin(), L.diag.end());
+      // the map from the level above
+      const std::size_t fineN = l == 0 ? n : I.Levels[l - 1].n;
+      c.parentAggregate.resize(fineN);
+      for (std::size_t i = 0; i < fineN; ++i)
+        c.parentAggregate[i] = l == 0 ? (I.IsActive[i] ? I.FineAggregate[i] : -1)
+                                      : I.Levels[l - 1].aggregate[i];
+      c.memberStart.assign(L.n + 1, 0);
+      for (int a : c.parentAggregate)
+        if (a >= 0)
+          ++c.memberStart[a + 1];
+      for (std::size_t a = 0; a < L.n; ++a)
+        c.memberStart[a + 1] += c.memberStart[a];
+      c.members.resize(static_cast<std::size_t>(c.memberStart[L.n]));
+      std::vector<int> fill(c.memberStart.begin(), c.memberStart.end() - 1);
+      for (std::size_t i = 0; i < fineN; ++i)
+        if (c.parentAggregate[i] >= 0)
+          c.members[fill[c.parentAggregate[i]]++] = static_cast<int>(i);
+      op->levels.push_back(std::move(c));
+    }
+    if (!I.Levels.empty())
+    {
+      // the inverse of the coarsest level from its Cholesky factor, one unit vector at a time
+      const std::size_t m = I.CoarsestSize;
+      op->coarsestInverse.resize(m * m);
+      std::vector<double> e(m), x(m);
+      for (std::size_t j = 0; j < m; ++j)
+      {
+        std::fill(e.begin(), e.end(), 0.0);
+        e[j] = 1.0;
+        I.SolveCoarsest(x, e);
+        for (std::size_t i = 0; i < m; ++i)
+          op->coarsestInverse[i * m + j] = static_cast<float>(x[i]);
+      }
+    }
+    I.DeviceOp = std::move(op);
+  }
+  out = I.DeviceOp.get();
+  return Status::Success();
+}
+
+namespace
+{
+// The V-cycle of Impl::Cycle / CycleCoarse on a device: level 0 the grid, l >= 1 coarse level l.
+struct DeviceCycle
+{
+  SyntheticDevice& D;
+  const SyntheticOperator& Op;
+  Status st = Status::Success();
+
+  void Smooth(int level, int sweeps)
+  {
+    for (int s = 0; s < sweeps && st; ++s)
+    {
+      st = D.Apply(level, SynVec::X, SynVec::R);
+      if (st)
+        st = D.Jacobi(level, Op.omega);
+    }
+  }
+  void Coarse(int l)
+  {
+    if (st)
+      st = D.Zero(l, SynVec::X);
+    if (st && static_cast<std::size_t>(l) == Op.levels.size())
+    {
+      st = D.SolveCoarsest(l);
+      return;
+    }
+    Smooth(l, Op.coarseSweeps);
+    if (st)
+      st = D.Apply(l, SynVec::X, SynVec::R);
+    if (st)
+      st = D.Restrict(l);
+    if (st)
+      Coarse(l + 1);
+    if (st)
+      st = D.Prolong(l);
+    Smooth(l, Op.coarseSweeps);
+  }
+  // out = M^-1 in on the grid level
+  void Run(SynVec in, SynVec out)
+  {
+    st = D.Copy(0, SynVec::B, in);
+    if (st)
+      st = D.Zero(0, SynVec::X);
+    if (Op.levels.empty())
+    {
+      Smooth(0, Op.smoothOnlySweeps);
+    }
+    else
+    {
+      Smooth(0, Op.fineSweeps);
+      if (st)
+        st = D.Apply(0, SynVec::X, SynVec::R);
+      if (st)
+        st = D.Restrict(0);
+      if (st)
+        Coarse(1);
+      if (st)
+        st = D.Prolong(0);
+      Smooth(0, Op.fineSweeps);
+    }
+    if (st)
+      st = D.Copy(0, out, SynVec::X);
+  }
+};
+} // namespace
+
+Status SyntheticAcceleration::CorrectOn(SyntheticDevice& device, bool nonNegative, int* iterations)
+{
+  Impl& I = *this->P;
+  if (iterations)
+    *iterations = 0;
+  const SyntheticOperator* op = nullptr;
+  Status st = this->DeviceOperator(op);
+  if (!st)
+    return st;
+  st = device.MeanChange();
+  double bb = 0.0;
+  if (st)
+    st = device.Dot(0, SynVec::Change, SynVec::Change, bb);
+  if (!st)
+    return st;
+  const double bNorm = std::sqrt(bb);
+  if (!std::isfinite(bNorm))
+  {
+    return Status::Error(ErrorCode::InvalidState,
+      "synthetic acceleration: the sweep's change is not finite");
+  }
+  if (I.Active == 0 || !(bNorm > 0.0))
+    return Status::Success(); // the correction is 0
+  // the same conjugate gradients as Correct (there on the host)
+  DeviceCycle cycle{ device, *op };
+  st = device.Copy(0, SynVec::Residual, SynVec::Change);
+  if (st)
+    st = device.Zero(0, SynVec::Solution);
+  if (st)
+  {
+    cycle.Run(SynVec::Residual, SynVec::Z);
+    st = cycle.st;
+  }
+  if (st)
+    st = device.Copy(0, SynVec::Direction, SynVec::Z);
+  double rz = 0.0;
+  if (st)
+    st = device.Dot(0, SynVec::Residual, SynVec::Z, rz);
+  int it = 0;
+  const int maxIt = this->MaxIterations;
+  for (; st && it < maxIt; ++it)
+  {
+    double dAd = 0.0;
+    st = device.Apply(0, SynVec::Direction, SynVec::ADirection);
+    if (st)
+      st = device.Dot(0, SynVec::Direction, SynVec::ADirection, dAd);
+    if (!st)
+      break;
+    const float alpha = static_cast<float>(rz / dAd);
+    st = device.Axpy(0, SynVec::Solution, alpha, SynVec::Direction);
+    if (!st || it + 1 == maxIt)
+    {
+      ++it;
+      break;
+    }
+    st = device.Axpy(0, SynVec::Residual, -alpha, SynVec::ADirection);
+    double rr = 0.0;
+    if (st)
+      st = device.Dot(0, SynVec::Residual, SynVec::Residual, rr);
+    if (st && std::sqrt(rr) <= this->Tolerance * bNorm)
+    {
+      ++it;
+      break;
+    }
+    if (st)
+    {
+      cycle.Run(SynVec::Residual, SynVec::Z);
+      st = cycle.st;
+    }
+    double rzNew = 0.0;
+    if (st)
+      st = device.Dot(0, SynVec::Residual, SynVec::Z, rzNew);
+    if (!st)
+      break;
+    const float beta = static_cast<float>(rzNew / rz);
+    rz = rzNew;
+    st = device.Xpay(0, SynVec::Direction, SynVec::Z, beta);
+  }
+  if (!st)
+    return st;
+  if (iterations)
+    *iterations = it;
+  return device.Finish(nonNegative);
 }
 
 } // namespace rte

@@ -70,6 +70,7 @@ public:
     return this->Inner->WriteLayer(storageLayer, values);
   }
   Status MeanRadiance(std::vector<float>& mean) override { return this->Inner->MeanRadiance(mean); }
+  SyntheticDevice* SyntheticSolver() override { return this->Inner->SyntheticSolver(); }
   Status AddIsotropic(const std::vector<float>& correction, bool nonNegative) override
   {
     return this->Inner->AddIsotropic(correction, nonNegative);

@@ -443,16 +443,22 @@ static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem,
   // The synthetic acceleration: the same decision on every rank, and every rank builds the
   // operator of the whole grid (gathered) and repeats the solve, as the diffusion guess does.
   std::unique_ptr<SyntheticAcceleration> accel;
+  SyntheticDevice* synthetic = nullptr; // the session's device-side solve, when it is used
   if (options.acceleration != IterationAcceleration::Off && options.maxIterations > 0)
   {
     const Clock::time_point ta = Clock::now();
+    // on one rank, a GPU backend solves the correction in its own memory (SyntheticSolver);
+    // distributed, the correction is solved on the host of every rank from the gathered change
+    const bool deviceSide = !distributed && backend.Kind() != BackendKind::CPU &&
+      session->SyntheticSolver() != nullptr;
     bool want = options.acceleration == IterationAcceleration::Synthetic ||
-      backend.Kind() == BackendKind::CPU;
+      backend.Kind() == BackendKind::CPU || deviceSide;
     if (distributed)
       want = communicator->AllAgree(want);
     if (!want)
     {
       report.accelerationNote = "Auto: off on " + backend.Description() +
+        (distributed ? " slabs" : "") +
         " (the correction is solved on the host and reads the scalar moment back and writes the"
         " correction every sweep, layer by layer; choose Acceleration = Diffusion synthetic to"
         " force it)";
@@ -521,6 +527,32 @@ static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem,
         report.accelerationNote = (options.acceleration == IterationAcceleration::Auto ? "Auto: on, " : "") + note.str();
       }
     }
+    // the device-side solve: the operator uploaded next to the radiance
+    if (accel && deviceSide)
+    {
+      const SyntheticOperator* op = nullptr;
+      Status sd = accel->DeviceOperator(op);
+      if (sd)
+        sd = CheckMemory(backend, "the synthetic acceleration (Acceleration)", op->DeviceBytes());
+      if (sd)
+        sd = session->SyntheticSolver()->Upload(*op);
+      if (sd)
+      {
+        synthetic = session->SyntheticSolver();
+        report.accelerationNote += "; solved on the device";
+      }
+      else if (options.acceleration == IterationAcceleration::Auto)
+      {
+        report.acceleration = IterationAcceleration::Off;
+        report.accelerationNote = "Auto: off, the device-side correction could not be set up: " + sd.message;
+        accel.reset();
+      }
+      else
+        report.accelerationNote += "; solved on the host (the device-side solve could not be set up: " +
+          sd.message + ")";
+    }
+    else if (accel)
+      report.accelerationNote += "; solved on the host";
     report.accelerationSeconds += Since(ta);
   }
   // the correction cuts at 0 unless the source has negative values (the bootstrap's; see
@@ -544,6 +576,19 @@ static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem,
   // over the ranks (with every rank's failure flag), c = A^-1 r - r added to every direction.
   auto accelerate = [&](bool failedHere) -> Status {
     const Clock::time_point ta = Clock::now();
+    if (synthetic)
+    {
+      // one rank: the mean change, the solve and the correction stay on the device
+      if (failedHere)
+        return Status::Error(ErrorCode::BackendError, "a sweep failed");
+      int cg = 0;
+      const Status s = accel->CorrectOn(*synthetic, sourceNonNegative, &cg);
+      haveMeanBefore = true;
+      ++report.accelerationSolves;
+      report.accelerationCgIterations += cg;
+      report.accelerationSeconds += Since(ta);
+      return s;
+    }
     const std::size_t layer = problem.LayerPoints();
     const std::size_t all = accel->Points();
     Status s = failedHere ? Status::Error(ErrorCode::BackendError, "a sweep failed") : Status::Success();
@@ -663,7 +708,7 @@ static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem,
     if (st && accelerateHere && !haveMeanBefore)
     {
       const Clock::time_point ta = Clock::now();
-      st = session->MeanRadiance(meanBefore);
+      st = synthetic ? synthetic->Snapshot() : session->MeanRadiance(meanBefore);
       report.accelerationSeconds += Since(ta);
     }
     if (st)
@@ -765,6 +810,7 @@ static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem,
           if (growing)
           {
             accel.reset();
+            synthetic = nullptr;
             report.accelerationTurnedOffAt = it;
             report.accelerationNote += "; turned off at iteration " + std::to_string(it) +
               ": the corrected iteration's change grew (unstable on this medium); plain sweeps go on";

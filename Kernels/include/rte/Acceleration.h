@@ -44,6 +44,7 @@
 #include "rte/Backend.h"
 #include "rte/Problem.h"
 #include "rte/Status.h"
+#include "rte/SyntheticKernels.h"
 
 #include <cstddef>
 #include <memory>
@@ -95,6 +96,10 @@ constexpr double kSyntheticMinActiveFraction = 0.01;
 // multigrid, the solve's vectors and the mean radiances; measured 105 bytes per point on 96^3).
 constexpr std::size_t kSyntheticBytesPerPoint = 120;
 
+// A device-side correction (SyntheticDevice) inverts the coarsest level densely: at most this
+// many nodes (the coarsening stops at 256 unless it stalls).
+constexpr std::size_t kSyntheticMaxDenseCoarsest = 1024;
+
 // Below this relative residual the correction stops and plain sweeps go on: the correction is
 // computed from a float radiance, and its amplification of the change (up to 1 / (1 - albedo))
 // puts a floor of about 5e-8 under the accelerated residual (measured at albedo 1 on 48^3).
@@ -110,12 +115,69 @@ constexpr double kSyntheticResidualFloor = 1e-7;
 // after 160 sweeps with the cut, and converges in 16 iterations without it.
 inline float CorrectedRadiance(float value, float correction, bool nonNegative)
 {
-  const float v = value + correction;
-  return nonNegative && v < 0.0f ? 0.0f : v;
+  return rteSynCorrected(value, correction, nonNegative ? 1 : 0);
 }
 
 // The lattice diffusion coefficient D_L above (lattice-index units per sweep) for one cell.
 double LatticeDiffusionCoefficient(double alpha, double albedo, double g, bool midpoint);
+
+// The correction's operator and multigrid as flat arrays (rte/SyntheticKernels.h describes the
+// layout), for a backend that solves the correction in its own memory (SyntheticDevice).
+struct SyntheticOperator
+{
+  struct Coarse
+  {
+    std::size_t n = 0;
+    std::vector<int> rowStart, col; // compressed rows of the off-diagonal conductances
+    std::vector<float> cond, diag;
+    // from the level above (the grid, or the previous coarse level) to this one
+    std::vector<int> memberStart, members; // restriction: the fine nodes of each node
+    std::vector<int> parentAggregate;      // prolongation: fine node -> node here (-1: none)
+  };
+  RteSynStencil stencil;          // the grid level's step offsets and point count
+  std::vector<float> G;           // 6 x n conductances
+  std::vector<float> diag;        // n
+  std::vector<int> active;        // n: >= 0 where a point gets the correction, -1 elsewhere
+  std::vector<Coarse> levels;     // coarse levels 1, 2, ... (empty: the grid level is smoothed only)
+  std::vector<float> coarsestInverse; // the last level's inverse, dense, row-major
+  float omega = 0.7f;             // damped Jacobi
+  int fineSweeps = 1, coarseSweeps = 1, smoothOnlySweeps = 4;
+  std::size_t DeviceBytes() const;
+};
+
+// The vectors of a correction solved on a backend's device. Every level (0: the grid, l >= 1
+// the coarse level l) has X, B and R; the grid level also the conjugate-gradient vectors.
+enum class SynVec
+{
+  X = 0, B, R,                    // the V-cycle's iterate, right-hand side and A x
+  Change, Residual, Z, Direction, ADirection, Solution // the grid's CG (Change: the mean change)
+};
+
+// What a backend provides to solve the correction next to its radiance (IterationSession::
+// SyntheticSolver): the element loops of rte/SyntheticKernels.h and the reductions. The V-cycle
+// and the conjugate gradients are written once, in SyntheticAcceleration::CorrectOn.
+class SyntheticDevice
+{
+public:
+  virtual ~SyntheticDevice() = default;
+  virtual Status Upload(const SyntheticOperator& op) = 0;
+  // `before` = the mean radiance now (before a sweep that will be corrected)
+  virtual Status Snapshot() = 0;
+  // Change = mean radiance - before on corrected points, 0 elsewhere; before = mean radiance
+  virtual Status MeanChange() = 0;
+  virtual Status Apply(int level, SynVec in, SynVec out) = 0;   // out = A in
+  virtual Status Jacobi(int level, float omega) = 0;           // X += omega (B - R) / diag
+  virtual Status Restrict(int level) = 0;  // B(level + 1) = sum over members of B - R (level)
+  virtual Status Prolong(int level) = 0;   // X(level) += X(level + 1) at its aggregate
+  virtual Status SolveCoarsest(int level) = 0;                 // X = inverse B
+  virtual Status Zero(int level, SynVec v) = 0;
+  virtual Status Copy(int level, SynVec to, SynVec from) = 0;
+  virtual Status Axpy(int level, SynVec y, float a, SynVec x) = 0; // y += a x
+  virtual Status Xpay(int level, SynVec y, SynVec x, float b) = 0; // y = x + b y
+  virtual Status Dot(int level, SynVec a, SynVec b, double& out) = 0;
+  // radiance += Solution - Change (corrected points) with the cut of CorrectedRadiance
+  virtual Status Finish(bool nonNegative) = 0;
+};
 
 class SyntheticAcceleration
 {
@@ -138,6 +200,13 @@ public:
   Status Correct(const std::vector<double>& meanChange, std::vector<float>& correction,
                  int* iterations);
   double SetupSeconds() const;
+  // The operator as flat arrays for a device (built on the first call; empty levels when no
+  // point gets the correction). Fails when the coarsest level is too large for a dense inverse.
+  Status DeviceOperator(const SyntheticOperator*& op);
+  // The same correction as Correct, solved on the device next to the radiance: the mean change
+  // of the sweep just made (device.MeanChange()), the V-cycle preconditioned CG, and the
+  // correction added to the radiance (device.Finish). Only scalars come back to the host.
+  Status CorrectOn(SyntheticDevice& device, bool nonNegative, int* iterations);
   // The solve of A c' = r: conjugate gradients preconditioned by the V-cycle, to this relative
   // residual or this many iterations. One iteration (one V-cycle, scaled) is the default: on 64^3
   // at albedo 0.99 the outer iteration count is the same (17) with 1, 2 or 4, and 1 costs the least.

@@ -15,6 +15,7 @@
 
 namespace rte
 {
+class SyntheticDevice; // rte/Acceleration.h
 
 enum class BackendKind
 {
@@ -101,6 +102,9 @@ public:
   // The default goes through
   // ReadLayer / WriteLayer.
   virtual Status AddIsotropic(const std::vector<float>& correction, bool nonNegative);
+  // A device-side solve of the synthetic correction next to the radiance (rte/Acceleration.h),
+  // or null: the correction then goes through MeanRadiance / AddIsotropic and the host.
+  virtual SyntheticDevice* SyntheticSolver() { return nullptr; }
 };
 
 struct RenderInputs

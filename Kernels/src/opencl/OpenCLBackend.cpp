@@ -7,6 +7,7 @@
 #define CL_TARGET_OPENCL_VERSION 120
 #include <CL/cl.h>
 
+#include "rte/Acceleration.h"
 #include "rte/Backend.h"
 #include "rte/Physics.h"
 
@@ -255,6 +256,19 @@ public:
                            : Status::Error(ErrorCode::BackendError, std::string(what) + ": " + ClError(e));
   }
 
+  // Enqueue without waiting (the synthetic correction's chain of small kernels: the queue is
+  // in order, and the next blocking read waits for all of them).
+  Status Enqueue1D(cl_kernel k, std::size_t count, const char* what)
+  {
+    if (count == 0)
+      return Status::Success();
+    const std::size_t local = this->GroupSize;
+    const std::size_t global = (count + local - 1) / local * local;
+    cl_int e = clEnqueueNDRangeKernel(this->Queue, k, 1, nullptr, &global, &local, 0, nullptr, nullptr);
+    return e == CL_SUCCESS ? Status::Success()
+                           : Status::Error(ErrorCode::BackendError, std::string(what) + ": " + ClError(e));
+  }
+
   cl_device_id Device = nullptr;
   cl_context Context = nullptr;
   cl_command_queue Queue = nullptr;
@@ -271,6 +285,249 @@ cl_int Arg(cl_kernel k, cl_uint i, const T& v)
 {
   return clSetKernelArg(k, i, sizeof(T), &v);
 }
+
+// The synthetic correction solved on the OpenCL device (rte/Acceleration.h, SyntheticDevice):
+// the element loops of rte/SyntheticKernels.h on buffers next to the session's radiance.
+class OpenCLSynthetic : public SyntheticDevice
+{
+public:
+  OpenCLSynthetic(OpenCLContext& cl, Buffer& radiance, std::size_t points)
+    : CL(cl)
+    , Radiance(radiance)
+    , Points(points)
+  {
+  }
+  ~OpenCLSynthetic() override
+  {
+    for (cl_kernel k : this->Kernels)
+      if (k)
+        clReleaseKernel(k);
+  }
+
+  Status Upload(const SyntheticOperator& op) override
+  {
+    const char* names[] = { "rteSynSnapshotKernel", "rteSynMeanChangeKernel", "rteSynStencilKernel",
+      "rteSynRowKernel", "rteSynJacobiKernel", "rteSynRestrictKernel", "rteSynProlongKernel",
+      "rteSynDenseKernel", "rteSynAxpyKernel", "rteSynXpayKernel", "rteSynDotKernel",
+      "rteSynFinishKernel" };
+    for (int i = 0; i < kKernels; ++i)
+    {
+      cl_int e = CL_SUCCESS;
+      this->Kernels[i] = clCreateKernel(this->CL.Program, names[i], &e);
+      if (e != CL_SUCCESS)
+        return Status::Error(ErrorCode::BackendError, std::string("clCreateKernel ") + names[i] + ": " + ClError(e));
+    }
+    this->Op = &op;
+    const std::size_t n = static_cast<std::size_t>(op.stencil.n);
+    if (n != this->Points)
+      return Status::Error(ErrorCode::InvalidState, "the synthetic operator does not match the radiance");
+    this->Levels.clear();
+    for (std::size_t l = 0; l <= op.levels.size(); ++l)
+      this->Levels.emplace_back(new LevelBuffers);
+    Status st = this->CL.Alloc(this->G, op.G.size() * 4, op.G.data(), "the acceleration's conductances");
+    if (st) st = this->CL.Alloc(this->Diag, n * 4, op.diag.data(), "the acceleration's diagonal");
+    if (st) st = this->CL.Alloc(this->Active, n * 4, op.active.data(), "the acceleration's points");
+    if (st) st = this->CL.Alloc(this->Before, n * 4, nullptr, "the acceleration's mean radiance");
+    for (int v = 0; st && v < kGridVectors; ++v)
+      st = this->CL.Alloc(this->Grid[v], n * 4, nullptr, "the acceleration's vectors");
+    for (std::size_t l = 1; st && l < this->Levels.size(); ++l)
+    {
+      const SyntheticOperator::Coarse& c = op.levels[l - 1];
+      LevelBuffers& L = *this->Levels[l];
+      L.n = c.n;
+      st = this->CL.Alloc(L.RowStart, c.rowStart.size() * 4, c.rowStart.data(), "the acceleration's coarse levels");
+      if (st) st = this->CL.Alloc(L.Col, std::max<std::size_t>(1, c.col.size()) * 4, c.col.empty() ? nullptr : c.col.data(), "the acceleration's coarse levels");
+      if (st) st = this->CL.Alloc(L.Cond, std::max<std::size_t>(1, c.cond.size()) * 4, c.cond.empty() ? nullptr : c.cond.data(), "the acceleration's coarse levels");
+      if (st) st = this->CL.Alloc(L.Diag, c.n * 4, c.diag.data(), "the acceleration's coarse levels");
+      if (st) st = this->CL.Alloc(L.MemberStart, c.memberStart.size() * 4, c.memberStart.data(), "the acceleration's coarse levels");
+      if (st) st = this->CL.Alloc(L.Members, std::max<std::size_t>(1, c.members.size()) * 4, c.members.empty() ? nullptr : c.members.data(), "the acceleration's coarse levels");
+      if (st) st = this->CL.Alloc(L.ParentAggregate, c.parentAggregate.size() * 4, c.parentAggregate.data(), "the acceleration's coarse levels");
+      for (int v = 0; st && v < 3; ++v)
+        st = this->CL.Alloc(L.V[v], c.n * 4, nullptr, "the acceleration's coarse vectors");
+    }
+    if (st && !op.coarsestInverse.empty())
+      st = this->CL.Alloc(this->Inverse, op.coarsestInverse.size() * 4, op.coarsestInverse.data(), "the acceleration's coarsest inverse");
+    this->DotGroups = 256;
+    if (st)
+      st = this->CL.Alloc(this->Partials, this->DotGroups * 4, nullptr, "the acceleration's dot products");
+    this->Levels[0]->n = n;
+    return st;
+  }
+
+  Status Snapshot() override
+  {
+    cl_kernel k = this->Kernels[kSnapshot];
+    const cl_long n = this->N(0), stride = n;
+    cl_int e = Arg(k, 0, n) | Arg(k, 1, stride) | Arg(k, 2, this->Radiance.mem) | Arg(k, 3, this->Before.mem);
+    return this->Go(e, k, this->N(0), "the acceleration's mean radiance");
+  }
+
+  Status MeanChange() override
+  {
+    cl_kernel k = this->Kernels[kMeanChange];
+    const cl_long n = this->N(0), stride = n;
+    cl_int e = Arg(k, 0, n) | Arg(k, 1, stride) | Arg(k, 2, this->Radiance.mem) |
+      Arg(k, 3, this->Active.mem) | Arg(k, 4, this->Before.mem) | Arg(k, 5, this->Vec(0, SynVec::Change));
+    return this->Go(e, k, this->N(0), "the acceleration's mean change");
+  }
+
+  Status Apply(int level, SynVec in, SynVec out) override
+  {
+    if (level == 0)
+    {
+      cl_kernel k = this->Kernels[kStencil];
+      cl_int e = Arg(k, 0, this->Op->stencil) | Arg(k, 1, this->G.mem) | Arg(k, 2, this->Diag.mem) |
+        Arg(k, 3, this->Vec(0, in)) | Arg(k, 4, this->Vec(0, out));
+      return this->Go(e, k, this->N(0), "the acceleration's operator");
+    }
+    const LevelBuffers& L = *this->Levels[level];
+    cl_kernel k = this->Kernels[kRow];
+    const cl_long n = this->N(level);
+    cl_int e = Arg(k, 0, n) | Arg(k, 1, L.RowStart.mem) | Arg(k, 2, L.Col.mem) | Arg(k, 3, L.Cond.mem) |
+      Arg(k, 4, L.Diag.mem) | Arg(k, 5, this->Vec(level, in)) | Arg(k, 6, this->Vec(level, out));
+    return this->Go(e, k, this->N(level), "the acceleration's coarse operator");
+  }
+
+  Status Jacobi(int level, float omega) override
+  {
+    cl_kernel k = this->Kernels[kJacobi];
+    const cl_long n = this->N(level);
+    cl_mem diag = level == 0 ? this->Diag.mem : this->Levels[level]->Diag.mem;
+    cl_int e = Arg(k, 0, n) | Arg(k, 1, omega) | Arg(k, 2, this->Vec(level, SynVec::X)) |
+      Arg(k, 3, this->Vec(level, SynVec::B)) | Arg(k, 4, this->Vec(level, SynVec::R)) | Arg(k, 5, diag);
+    return this->Go(e, k, this->N(level), "the acceleration's smoother");
+  }
+
+  Status Restrict(int level) override
+  {
+    const LevelBuffers& C = *this->Levels[level + 1];
+    cl_kernel k = this->Kernels[kRestrict];
+    const cl_long n = this->N(level + 1);
+    cl_int e = Arg(k, 0, n) | Arg(k, 1, C.MemberStart.mem) | Arg(k, 2, C.Members.mem) |
+      Arg(k, 3, this->Vec(level, SynVec::B)) | Arg(k, 4, this->Vec(level, SynVec::R)) |
+      Arg(k, 5, this->Vec(level + 1, SynVec::B));
+    return this->Go(e, k, this->N(level + 1), "the acceleration's restriction");
+  }
+
+  Status Prolong(int level) override
+  {
+    const LevelBuffers& C = *this->Levels[level + 1];
+    cl_kernel k = this->Kernels[kProlong];
+    const cl_long n = this->N(level);
+    cl_int e = Arg(k, 0, n) | Arg(k, 1, C.ParentAggregate.mem) | Arg(k, 2, this->Vec(level, SynVec::X)) |
+      Arg(k, 3, this->Vec(level + 1, SynVec::X));
+    return this->Go(e, k, this->N(level), "the acceleration's prolongation");
+  }
+
+  Status SolveCoarsest(int level) override
+  {
+    cl_kernel k = this->Kernels[kDense];
+    const cl_long n = this->N(level);
+    cl_int e = Arg(k, 0, n) | Arg(k, 1, this->Inverse.mem) | Arg(k, 2, this->Vec(level, SynVec::B)) |
+      Arg(k, 3, this->Vec(level, SynVec::X));
+    return this->Go(e, k, this->N(level), "the acceleration's coarsest solve");
+  }
+
+  Status Zero(int level, SynVec v) override
+  {
+    const float zero = 0.0f;
+    cl_int e = clEnqueueFillBuffer(this->CL.Queue, this->Vec(level, v), &zero, sizeof(zero), 0,
+      this->N(level) * 4, 0, nullptr, nullptr);
+    return e == CL_SUCCESS ? Status::Success()
+      : Status::Error(ErrorCode::BackendError, "clEnqueueFillBuffer (the acceleration): " + ClError(e));
+  }
+
+  Status Copy(int level, SynVec to, SynVec from) override
+  {
+    cl_int e = clEnqueueCopyBuffer(this->CL.Queue, this->Vec(level, from), this->Vec(level, to), 0, 0,
+      this->N(level) * 4, 0, nullptr, nullptr);
+    return e == CL_SUCCESS ? Status::Success()
+      : Status::Error(ErrorCode::BackendError, "clEnqueueCopyBuffer (the acceleration): " + ClError(e));
+  }
+
+  Status Axpy(int level, SynVec y, float a, SynVec x) override
+  {
+    cl_kernel k = this->Kernels[kAxpy];
+    const cl_long n = this->N(level);
+    cl_int e = Arg(k, 0, n) | Arg(k, 1, this->Vec(level, y)) | Arg(k, 2, a) | Arg(k, 3, this->Vec(level, x));
+    return this->Go(e, k, this->N(level), "the acceleration's axpy");
+  }
+
+  Status Xpay(int level, SynVec y, SynVec x, float b) override
+  {
+    cl_kernel k = this->Kernels[kXpay];
+    const cl_long n = this->N(level);
+    cl_int e = Arg(k, 0, n) | Arg(k, 1, this->Vec(level, y)) | Arg(k, 2, this->Vec(level, x)) | Arg(k, 3, b);
+    return this->Go(e, k, this->N(level), "the acceleration's xpay");
+  }
+
+  Status Dot(int level, SynVec a, SynVec b, double& out) override
+  {
+    cl_kernel k = this->Kernels[kDot];
+    const cl_long n = this->N(level);
+    cl_int e = Arg(k, 0, n) | Arg(k, 1, this->Vec(level, a)) | Arg(k, 2, this->Vec(level, b)) |
+      Arg(k, 3, this->Partials.mem) | clSetKernelArg(k, 4, this->CL.GroupSize * sizeof(float), nullptr);
+    Status st = this->Go(e, k, this->DotGroups * this->CL.GroupSize, "the acceleration's dot product");
+    std::vector<float> partials(this->DotGroups);
+    if (st)
+      st = this->CL.Read(this->Partials, 0, partials.size() * 4, partials.data());
+    out = 0.0;
+    for (float v : partials)
+      out += v;
+    return st;
+  }
+
+  Status Finish(bool nonNegative) override
+  {
+    cl_kernel k = this->Kernels[kFinish];
+    const cl_long n = this->N(0), stride = n;
+    const cl_int cut = nonNegative ? 1 : 0;
+    cl_int e = Arg(k, 0, n) | Arg(k, 1, stride) | Arg(k, 2, this->Active.mem) |
+      Arg(k, 3, this->Vec(0, SynVec::Solution)) | Arg(k, 4, this->Vec(0, SynVec::Change)) |
+      Arg(k, 5, this->Before.mem) | Arg(k, 6, this->Radiance.mem) | Arg(k, 7, cut);
+    Status st = this->Go(e, k, this->N(0), "the acceleration's correction");
+    if (st)
+    {
+      const cl_int f = clFinish(this->CL.Queue);
+      if (f != CL_SUCCESS)
+        st = Status::Error(ErrorCode::BackendError, "the acceleration's correction: " + ClError(f));
+    }
+    return st;
+  }
+
+private:
+  enum { kSnapshot, kMeanChange, kStencil, kRow, kJacobi, kRestrict, kProlong, kDense, kAxpy, kXpay,
+         kDot, kFinish, kKernels };
+  static constexpr int kGridVectors = 9; // X B R Change Residual Z Direction ADirection Solution
+  struct LevelBuffers
+  {
+    std::size_t n = 0;
+    Buffer RowStart, Col, Cond, Diag, MemberStart, Members, ParentAggregate;
+    Buffer V[3]; // X B R
+  };
+  std::size_t N(int level) const { return this->Levels[level]->n; }
+  cl_mem Vec(int level, SynVec v)
+  {
+    const int i = static_cast<int>(v);
+    return level == 0 ? this->Grid[i].mem : this->Levels[level]->V[i].mem;
+  }
+  Status Go(cl_int argError, cl_kernel k, std::size_t count, const char* what)
+  {
+    if (argError != CL_SUCCESS)
+      return Status::Error(ErrorCode::BackendError, std::string("setting the arguments of ") + what + " failed");
+    return this->CL.Enqueue1D(k, count, what);
+  }
+
+  OpenCLContext& CL;
+  Buffer& Radiance;
+  std::size_t Points;
+  const SyntheticOperator* Op = nullptr;
+  cl_kernel Kernels[kKernels] = {};
+  Buffer G, Diag, Active, Before, Inverse, Partials;
+  Buffer Grid[kGridVectors];
+  std::vector<std::unique_ptr<LevelBuffers>> Levels;
+  std::size_t DotGroups = 256;
+};
 
 class OpenCLIteration : public IterationSession
 {
@@ -392,11 +649,19 @@ public:
     return Status::Success();
   }
 
+  SyntheticDevice* SyntheticSolver() override
+  {
+    if (!this->Synthetic)
+      this->Synthetic.reset(new OpenCLSynthetic(this->CL, this->Cur, this->Points));
+    return this->Synthetic.get();
+  }
+
 private:
   OpenCLContext& CL;
   RteParams Params;
   std::size_t Points, Layer, Owned = 0, Groups = 0;
   Buffer Cur, Next, Source, Extinction, Albedo, Anisotropy, Phase, Partials;
+  std::unique_ptr<OpenCLSynthetic> Synthetic;
 };
 
 class OpenCLBackend : public Backend

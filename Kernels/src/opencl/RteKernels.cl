@@ -89,3 +89,120 @@ __kernel void rteRenderKernel(RteCamera cam, RteRenderParams rp, __global const 
   rteRenderPixel(px, py, cam, rp, extinction, albedo, anisotropy, opticalDepth, mediaView,
                  lights, radiance, opacity);
 }
+
+/* ---- The synthetic acceleration's correction on the device (rte/SyntheticKernels.h; the
+ * V-cycle and conjugate gradients that call these: SyntheticAcceleration::CorrectOn). */
+
+__kernel void rteSynSnapshotKernel(long n, long stride, __global const float* radiance,
+                                   __global float* before)
+{
+  long p = get_global_id(0);
+  if (p < n)
+    before[p] = rteSynMean(p, stride, radiance);
+}
+
+__kernel void rteSynMeanChangeKernel(long n, long stride, __global const float* radiance,
+                                     __global const int* aggregate, __global float* before,
+                                     __global float* change)
+{
+  long p = get_global_id(0);
+  if (p < n)
+    rteSynMeanChangeAt(p, stride, radiance, aggregate, before, change);
+}
+
+__kernel void rteSynStencilKernel(RteSynStencil st, __global const float* G,
+                                  __global const float* diag, __global const float* in,
+                                  __global float* out)
+{
+  long p = get_global_id(0);
+  if (p < st.n)
+    out[p] = rteSynStencilAt(p, st, G, diag, in);
+}
+
+__kernel void rteSynRowKernel(long n, __global const int* rowStart, __global const int* col,
+                              __global const float* cond, __global const float* diag,
+                              __global const float* in, __global float* out)
+{
+  long i = get_global_id(0);
+  if (i < n)
+    out[i] = rteSynRowAt(i, rowStart, col, cond, diag, in);
+}
+
+__kernel void rteSynJacobiKernel(long n, float omega, __global float* x, __global const float* b,
+                                 __global const float* r, __global const float* diag)
+{
+  long i = get_global_id(0);
+  if (i < n)
+    rteSynJacobiAt(i, omega, x, b, r, diag);
+}
+
+__kernel void rteSynRestrictKernel(long n, __global const int* memberStart,
+                                   __global const int* members, __global const float* b,
+                                   __global const float* r, __global float* coarse)
+{
+  long a = get_global_id(0);
+  if (a < n)
+    coarse[a] = rteSynRestrictAt(a, memberStart, members, b, r);
+}
+
+__kernel void rteSynProlongKernel(long n, __global const int* aggregate, __global float* x,
+                                  __global const float* coarse)
+{
+  long i = get_global_id(0);
+  if (i < n)
+    rteSynProlongAt(i, aggregate, x, coarse);
+}
+
+__kernel void rteSynDenseKernel(long n, __global const float* inverse, __global const float* b,
+                                __global float* x)
+{
+  long i = get_global_id(0);
+  if (i < n)
+    x[i] = rteSynDenseAt(i, n, inverse, b);
+}
+
+__kernel void rteSynAxpyKernel(long n, __global float* y, float a, __global const float* x)
+{
+  long i = get_global_id(0);
+  if (i < n)
+    y[i] += a * x[i];
+}
+
+__kernel void rteSynXpayKernel(long n, __global float* y, __global const float* x, float b)
+{
+  long i = get_global_id(0);
+  if (i < n)
+    y[i] = x[i] + b * y[i];
+}
+
+/* Partial dot products: each work group of a fixed-size grid strides over the vectors and
+ * writes its sum (the host adds the groups' sums in double). */
+__kernel void rteSynDotKernel(long n, __global const float* a, __global const float* b,
+                              __global float* partials, __local float* scratch)
+{
+  int lid = get_local_id(0);
+  int lsize = get_local_size(0);
+  float s = 0.0f;
+  for (long i = get_global_id(0); i < n; i += get_global_size(0))
+    s += a[i] * b[i];
+  scratch[lid] = s;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  for (int h = lsize / 2; h > 0; h >>= 1)
+  {
+    if (lid < h)
+      scratch[lid] += scratch[lid + h];
+    barrier(CLK_LOCAL_MEM_FENCE);
+  }
+  if (lid == 0)
+    partials[get_group_id(0)] = scratch[0];
+}
+
+__kernel void rteSynFinishKernel(long n, long stride, __global const int* aggregate,
+                                 __global const float* x, __global const float* change,
+                                 __global float* before, __global float* radiance,
+                                 int nonNegative)
+{
+  long p = get_global_id(0);
+  if (p < n)
+    rteSynFinishAt(p, stride, aggregate, x, change, before, radiance, nonNegative);
+}
