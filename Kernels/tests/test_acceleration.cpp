@@ -25,6 +25,7 @@
 #include <complex>
 #include <cstdio>
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -138,12 +139,14 @@ std::size_t Negatives(const std::vector<float>& v)
   return bad;
 }
 
-// Plain (run to `plainTolerance`) against accelerated (to `tolerance`): the same solution.
-void Compare(rte::Backend& backend, const char* name, const rte::Scene& scene, double tolerance,
-             double plainTolerance, double maxDifference, int maxAccelerated, bool expectOn)
+// Plain (run to `plainTolerance` on `plainBackend`) against accelerated (to `tolerance`, Auto, on
+// `backend`): the same solution. With a GPU backend the correction must be solved on the device.
+void Compare(rte::Backend& plainBackend, rte::Backend& backend, const char* name,
+             const rte::Scene& scene, double tolerance, double plainTolerance, double maxDifference,
+             int maxAccelerated, bool expectOn, bool bootstrap = false)
 {
-  Run plain = Solve(backend, scene, rte::IterationAcceleration::Off, plainTolerance, 20000);
-  Run fast = Solve(backend, scene, rte::IterationAcceleration::Auto, tolerance, 20000);
+  Run plain = Solve(plainBackend, scene, rte::IterationAcceleration::Off, plainTolerance, 20000, bootstrap);
+  Run fast = Solve(backend, scene, rte::IterationAcceleration::Auto, tolerance, 20000, bootstrap);
   if (!plain.ok || !fast.ok)
     return;
   const double diff = rte::RelativeL2(fast.r.radiance.data, plain.r.radiance.data);
@@ -163,8 +166,22 @@ void Compare(rte::Backend& backend, const char* name, const rte::Scene& scene, d
   RTE_CHECK(diff <= maxDifference, "%s: accelerated and plain differ by %.2e", name, diff);
   RTE_CHECK(fast.r.report.iterations <= maxAccelerated, "%s: %d accelerated iterations (at most %d)",
             name, fast.r.report.iterations, maxAccelerated);
-  const std::size_t bad = Negatives(fast.r.radiance.data);
-  RTE_CHECK(bad == 0, "%s: %zu negative or non-finite radiance values", name, bad);
+  if (!bootstrap)
+  {
+    const std::size_t bad = Negatives(fast.r.radiance.data);
+    RTE_CHECK(bad == 0, "%s: %zu negative or non-finite radiance values", name, bad);
+  }
+  if (on && backend.Kind() != rte::BackendKind::CPU)
+    RTE_CHECK(fast.r.report.accelerationNote.find("solved on the device") != std::string::npos,
+              "%s: the correction is not solved on the device (%s)", name,
+              fast.r.report.accelerationNote.c_str());
+}
+
+void Compare(rte::Backend& backend, const char* name, const rte::Scene& scene, double tolerance,
+             double plainTolerance, double maxDifference, int maxAccelerated, bool expectOn)
+{
+  Compare(backend, backend, name, scene, tolerance, plainTolerance, maxDifference, maxAccelerated,
+          expectOn);
 }
 
 // The convergence table's iteration-error estimate (residual x rho / (1 - rho)) of the accelerated
@@ -218,7 +235,7 @@ void CheckErrorEstimate(rte::Backend& backend, const rte::Scene& scene)
 // The bootstrap (rte/Diffusion.h) gives a source with negative entries and a fixed point with
 // negative values; a limited correction diverged there (1e11 after 160 sweeps on the MCX
 // inclusion scene). Accelerated and plain must converge to the same solution.
-void CheckBootstrap(rte::Backend& backend)
+rte::Scene BootstrapBall()
 {
   const int n = 40;
   rte::Scene s = rtetest::Cube(n, 1.0, 0.99);
@@ -231,6 +248,12 @@ void CheckBootstrap(rte::Backend& backend)
           s.medium.extinction[(static_cast<std::size_t>(k) * n + j) * n + i] = 10.0f; // a dense ball
       }
   s.lights[0].position = { { 10.0, 20.0, 20.0 } }; // outside it
+  return s;
+}
+
+void CheckBootstrap(rte::Backend& backend)
+{
+  const rte::Scene s = BootstrapBall();
   Run plain = Solve(backend, s, rte::IterationAcceleration::Off, 1e-9, 20000, true);
   Run fast = Solve(backend, s, rte::IterationAcceleration::Synthetic, 1e-7, 2000, true);
   if (!plain.ok || !fast.ok)
@@ -290,8 +313,52 @@ void CheckSlabs(const rte::Scene& scene)
 
 } // namespace
 
-int main()
+// The correction solved on a GPU backend's device (SyntheticAcceleration::CorrectOn): Auto turns
+// it on, and it reaches the CPU backend's plain fixed point within the same bounds as the CPU
+// correction does (the case, albedo 1, the void with a 1e4 jump, and the bootstrap's
+// negative source, where the correction is linear).
+int DeviceSide(rte::BackendKind kind)
 {
+  std::string note;
+  std::unique_ptr<rte::Backend> device = rte::CreateBackend(kind, &note);
+  if (!device || device->Kind() != kind)
+    return rtetest::BackendUnavailable(rte::BackendKindName(kind), note);
+  std::printf("the correction on %s\n", device->Description().c_str());
+  std::unique_ptr<rte::Backend> cpu = rte::CreateCpuBackend(0);
+  Compare(*cpu, *device, "albedo 0.99, 64^3", rtetest::Cube(64, 1.0, 0.99), 1e-7, 1e-9, 1e-5, 60, true);
+  Compare(*cpu, *device, "albedo 1, 40^3", rtetest::Cube(40, 1.0, 1.0), 1e-7, 1e-10, 1e-5, 60, true);
+  {
+    rte::Scene s = rtetest::Cube(40, 0.1, 0.99);
+    const int n = 40;
+    for (int k = 0; k < n; ++k)
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i)
+        {
+          const std::size_t p = (static_cast<std::size_t>(k) * n + j) * n + i;
+          if (i < n / 4)
+            s.medium.extinction[p] = 0.0f;
+          else if (i > n / 2)
+            s.medium.extinction[p] = 1000.0f;
+        }
+    Compare(*cpu, *device, "void and a 1e4 jump, 40^3", s, 1e-7, 1e-9, 1e-5, 200, true);
+  }
+  Compare(*cpu, *device, "bootstrapped dense ball beside the light, 40^3", BootstrapBall(), 1e-7, 1e-9,
+          1e-5, 100, true, true);
+  Compare(*cpu, *device, "thin (sigma_t h 0.2), 40^3", rtetest::Cube(40, 0.2, 0.9), 1e-7, 1e-7, 1e-5, 400, false);
+  return RTE_TEST_RESULT();
+}
+
+int main(int argc, char** argv)
+{
+  if (argc > 1)
+  {
+    if (!std::strcmp(argv[1], "OpenCL"))
+      return DeviceSide(rte::BackendKind::OpenCL);
+    if (!std::strcmp(argv[1], "CUDA"))
+      return DeviceSide(rte::BackendKind::CUDA);
+    std::fprintf(stderr, "usage: rte_test_acceleration [OpenCL|CUDA]\n");
+    return 2;
+  }
   CheckCoefficient();
   std::unique_ptr<rte::Backend> cpu = rte::CreateCpuBackend(0);
   // 2. the case: at most 60 iterations; plain run to 1e-9 (about 1100 sweeps)

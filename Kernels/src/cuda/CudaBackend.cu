@@ -3,8 +3,10 @@
 // the residual reduction and memory management.
 //
 // Device choice: device 0, or RTE_CUDA_DEVICE=N.
+#include "rte/Acceleration.h"
 #include "rte/Backend.h"
 #include "rte/Physics.h"
+#include "rte/SyntheticKernels.h"
 
 #include "../BackendCommon.h"
 
@@ -127,6 +129,107 @@ __global__ void RenderKernel(RteCamera cam, RteRenderParams rp, const float* ext
                  radiance, opacity);
 }
 
+// ---------------------------------------------------------------- the synthetic correction
+// One thread per element around rte/SyntheticKernels.h (the V-cycle and CG that launch these:
+// SyntheticAcceleration::CorrectOn).
+__device__ inline long SynIndex()
+{
+  return static_cast<long>(blockIdx.x) * blockDim.x + threadIdx.x;
+}
+__global__ void SynSnapshotKernel(long n, long stride, const float* radiance, float* before)
+{
+  const long p = SynIndex();
+  if (p < n)
+    before[p] = rteSynMean(p, stride, radiance);
+}
+__global__ void SynMeanChangeKernel(long n, long stride, const float* radiance, const int* aggregate,
+                                    float* before, float* change)
+{
+  const long p = SynIndex();
+  if (p < n)
+    rteSynMeanChangeAt(p, stride, radiance, aggregate, before, change);
+}
+__global__ void SynStencilKernel(RteSynStencil st, const float* __restrict__ G,
+                                 const float* __restrict__ diag, const float* __restrict__ in,
+                                 float* __restrict__ out)
+{
+  const long p = SynIndex();
+  if (p < st.n)
+    out[p] = rteSynStencilAt(p, st, G, diag, in);
+}
+__global__ void SynRowKernel(long n, const int* rowStart, const int* col, const float* cond,
+                             const float* diag, const float* in, float* out)
+{
+  const long i = SynIndex();
+  if (i < n)
+    out[i] = rteSynRowAt(i, rowStart, col, cond, diag, in);
+}
+__global__ void SynJacobiKernel(long n, float omega, float* x, const float* b, const float* r,
+                                const float* diag)
+{
+  const long i = SynIndex();
+  if (i < n)
+    rteSynJacobiAt(i, omega, x, b, r, diag);
+}
+__global__ void SynRestrictKernel(long n, const int* memberStart, const int* members, const float* b,
+                                  const float* r, float* coarse)
+{
+  const long a = SynIndex();
+  if (a < n)
+    coarse[a] = rteSynRestrictAt(a, memberStart, members, b, r);
+}
+__global__ void SynProlongKernel(long n, const int* aggregate, float* x, const float* coarse)
+{
+  const long i = SynIndex();
+  if (i < n)
+    rteSynProlongAt(i, aggregate, x, coarse);
+}
+__global__ void SynDenseKernel(long n, const float* inverse, const float* b, float* x)
+{
+  const long i = SynIndex();
+  if (i < n)
+    x[i] = rteSynDenseAt(i, n, inverse, b);
+}
+__global__ void SynAxpyKernel(long n, float* y, float a, const float* x)
+{
+  const long i = SynIndex();
+  if (i < n)
+    y[i] += a * x[i];
+}
+__global__ void SynXpayKernel(long n, float* y, const float* x, float b)
+{
+  const long i = SynIndex();
+  if (i < n)
+    y[i] = x[i] + b * y[i];
+}
+// partial dot products: a fixed grid strides over the vectors, each block writes its sum
+__global__ void __launch_bounds__(kBlock) SynDotKernel(long n, const float* a, const float* b, float* partials)
+{
+  float s = 0.0f;
+  for (long i = SynIndex(); i < n; i += static_cast<long>(gridDim.x) * blockDim.x)
+    s += a[i] * b[i];
+  for (int o = 16; o > 0; o >>= 1)
+    s += __shfl_down_sync(0xffffffffu, s, o);
+  __shared__ float warpSum[kBlock / 32];
+  if ((threadIdx.x & 31) == 0)
+    warpSum[threadIdx.x >> 5] = s;
+  __syncthreads();
+  if (threadIdx.x == 0)
+  {
+    float t = 0.0f;
+    for (int w = 0; w < kBlock / 32; ++w)
+      t += warpSum[w];
+    partials[blockIdx.x] = t;
+  }
+}
+__global__ void SynFinishKernel(long n, long stride, const int* aggregate, const float* x,
+                                const float* change, float* before, float* radiance, int nonNegative)
+{
+  const long p = SynIndex();
+  if (p < n)
+    rteSynFinishAt(p, stride, aggregate, x, change, before, radiance, nonNegative);
+}
+
 // ---------------------------------------------------------------- memory
 struct DeviceBuffer
 {
@@ -145,6 +248,7 @@ struct DeviceBuffer
     }
   }
   float* f() const { return static_cast<float*>(ptr); }
+  int* i() const { return static_cast<int*>(ptr); }
 };
 
 Status Alloc(DeviceBuffer& b, std::size_t bytes, const void* host, const char* what)
@@ -185,6 +289,196 @@ Status LaunchCheck(const char* what)
   RTE_CUDA_CHECK(cudaGetLastError(), what);
   return Status::Success();
 }
+
+// The synthetic correction solved on the GPU (rte/Acceleration.h, SyntheticDevice), next to the
+// session's radiance; only the dot products' block sums come back to the host.
+class CudaSynthetic : public SyntheticDevice
+{
+public:
+  CudaSynthetic(DeviceBuffer& radiance, std::size_t points)
+    : Radiance(radiance)
+    , Points(points)
+  {
+  }
+
+  Status Upload(const SyntheticOperator& op) override
+  {
+    this->Op = &op;
+    const std::size_t n = static_cast<std::size_t>(op.stencil.n);
+    if (n != this->Points)
+      return Status::Error(ErrorCode::InvalidState, "the synthetic operator does not match the radiance");
+    this->Levels.clear();
+    for (std::size_t l = 0; l <= op.levels.size(); ++l)
+      this->Levels.emplace_back(new LevelBuffers);
+    this->Levels[0]->n = n;
+    Status st = Alloc(this->G, op.G.size() * 4, op.G.data(), "the acceleration's conductances");
+    if (st) st = Alloc(this->Diag, n * 4, op.diag.data(), "the acceleration's diagonal");
+    if (st) st = Alloc(this->Active, n * 4, op.active.data(), "the acceleration's points");
+    if (st) st = Alloc(this->Before, n * 4, nullptr, "the acceleration's mean radiance");
+    for (int v = 0; st && v < kGridVectors; ++v)
+      st = Alloc(this->Grid[v], n * 4, nullptr, "the acceleration's vectors");
+    for (std::size_t l = 1; st && l < this->Levels.size(); ++l)
+    {
+      const SyntheticOperator::Coarse& c = op.levels[l - 1];
+      LevelBuffers& L = *this->Levels[l];
+      L.n = c.n;
+      st = Alloc(L.RowStart, c.rowStart.size() * 4, c.rowStart.data(), "the acceleration's coarse levels");
+      if (st) st = Alloc(L.Col, c.col.size() * 4, c.col.data(), "the acceleration's coarse levels");
+      if (st) st = Alloc(L.Cond, c.cond.size() * 4, c.cond.data(), "the acceleration's coarse levels");
+      if (st) st = Alloc(L.Diag, c.n * 4, c.diag.data(), "the acceleration's coarse levels");
+      if (st) st = Alloc(L.MemberStart, c.memberStart.size() * 4, c.memberStart.data(), "the acceleration's coarse levels");
+      if (st) st = Alloc(L.Members, c.members.size() * 4, c.members.data(), "the acceleration's coarse levels");
+      if (st) st = Alloc(L.ParentAggregate, c.parentAggregate.size() * 4, c.parentAggregate.data(), "the acceleration's coarse levels");
+      for (int v = 0; st && v < 3; ++v)
+        st = Alloc(L.V[v], c.n * 4, nullptr, "the acceleration's coarse vectors");
+    }
+    if (st && !op.coarsestInverse.empty())
+      st = Alloc(this->Inverse, op.coarsestInverse.size() * 4, op.coarsestInverse.data(), "the acceleration's coarsest inverse");
+    if (st)
+      st = Alloc(this->Partials, kDotBlocks * 4, nullptr, "the acceleration's dot products");
+    return st;
+  }
+
+  Status Snapshot() override
+  {
+    const long n = static_cast<long>(this->N(0));
+    SynSnapshotKernel<<<Blocks(n), kBlock>>>(n, n, this->Radiance.f(), this->Before.f());
+    return LaunchCheck("the acceleration's mean radiance");
+  }
+
+  Status MeanChange() override
+  {
+    const long n = static_cast<long>(this->N(0));
+    SynMeanChangeKernel<<<Blocks(n), kBlock>>>(n, n, this->Radiance.f(), this->Active.i(),
+      this->Before.f(), this->Vec(0, SynVec::Change));
+    return LaunchCheck("the acceleration's mean change");
+  }
+
+  Status Apply(int level, SynVec in, SynVec out) override
+  {
+    const long n = static_cast<long>(this->N(level));
+    if (level == 0)
+    {
+      SynStencilKernel<<<Blocks(n), kBlock>>>(this->Op->stencil, this->G.f(), this->Diag.f(),
+        this->Vec(0, in), this->Vec(0, out));
+      return LaunchCheck("the acceleration's operator");
+    }
+    const LevelBuffers& L = *this->Levels[level];
+    SynRowKernel<<<Blocks(n), kBlock>>>(n, L.RowStart.i(), L.Col.i(), L.Cond.f(), L.Diag.f(),
+      this->Vec(level, in), this->Vec(level, out));
+    return LaunchCheck("the acceleration's coarse operator");
+  }
+
+  Status Jacobi(int level, float omega) override
+  {
+    const long n = static_cast<long>(this->N(level));
+    const float* diag = level == 0 ? this->Diag.f() : this->Levels[level]->Diag.f();
+    SynJacobiKernel<<<Blocks(n), kBlock>>>(n, omega, this->Vec(level, SynVec::X),
+      this->Vec(level, SynVec::B), this->Vec(level, SynVec::R), diag);
+    return LaunchCheck("the acceleration's smoother");
+  }
+
+  Status Restrict(int level) override
+  {
+    const LevelBuffers& C = *this->Levels[level + 1];
+    const long n = static_cast<long>(C.n);
+    SynRestrictKernel<<<Blocks(n), kBlock>>>(n, C.MemberStart.i(), C.Members.i(),
+      this->Vec(level, SynVec::B), this->Vec(level, SynVec::R), this->Vec(level + 1, SynVec::B));
+    return LaunchCheck("the acceleration's restriction");
+  }
+
+  Status Prolong(int level) override
+  {
+    const LevelBuffers& C = *this->Levels[level + 1];
+    const long n = static_cast<long>(this->N(level));
+    SynProlongKernel<<<Blocks(n), kBlock>>>(n, C.ParentAggregate.i(), this->Vec(level, SynVec::X),
+      this->Vec(level + 1, SynVec::X));
+    return LaunchCheck("the acceleration's prolongation");
+  }
+
+  Status SolveCoarsest(int level) override
+  {
+    const long n = static_cast<long>(this->N(level));
+    SynDenseKernel<<<Blocks(n), kBlock>>>(n, this->Inverse.f(), this->Vec(level, SynVec::B),
+      this->Vec(level, SynVec::X));
+    return LaunchCheck("the acceleration's coarsest solve");
+  }
+
+  Status Zero(int level, SynVec v) override
+  {
+    RTE_CUDA_CHECK(cudaMemsetAsync(this->Vec(level, v), 0, this->N(level) * 4), "the acceleration");
+    return Status::Success();
+  }
+
+  Status Copy(int level, SynVec to, SynVec from) override
+  {
+    RTE_CUDA_CHECK(cudaMemcpyAsync(this->Vec(level, to), this->Vec(level, from), this->N(level) * 4,
+      cudaMemcpyDeviceToDevice), "the acceleration");
+    return Status::Success();
+  }
+
+  Status Axpy(int level, SynVec y, float a, SynVec x) override
+  {
+    const long n = static_cast<long>(this->N(level));
+    SynAxpyKernel<<<Blocks(n), kBlock>>>(n, this->Vec(level, y), a, this->Vec(level, x));
+    return LaunchCheck("the acceleration's axpy");
+  }
+
+  Status Xpay(int level, SynVec y, SynVec x, float b) override
+  {
+    const long n = static_cast<long>(this->N(level));
+    SynXpayKernel<<<Blocks(n), kBlock>>>(n, this->Vec(level, y), this->Vec(level, x), b);
+    return LaunchCheck("the acceleration's xpay");
+  }
+
+  Status Dot(int level, SynVec a, SynVec b, double& out) override
+  {
+    const long n = static_cast<long>(this->N(level));
+    SynDotKernel<<<kDotBlocks, kBlock>>>(n, this->Vec(level, a), this->Vec(level, b), this->Partials.f());
+    Status st = LaunchCheck("the acceleration's dot product");
+    if (!st)
+      return st;
+    float partials[kDotBlocks];
+    RTE_CUDA_CHECK(cudaMemcpy(partials, this->Partials.ptr, sizeof(partials), cudaMemcpyDeviceToHost),
+      "the acceleration's dot product");
+    out = 0.0;
+    for (float v : partials)
+      out += v;
+    return Status::Success();
+  }
+
+  Status Finish(bool nonNegative) override
+  {
+    const long n = static_cast<long>(this->N(0));
+    SynFinishKernel<<<Blocks(n), kBlock>>>(n, n, this->Active.i(), this->Vec(0, SynVec::Solution),
+      this->Vec(0, SynVec::Change), this->Before.f(), this->Radiance.f(), nonNegative ? 1 : 0);
+    return LaunchCheck("the acceleration's correction");
+  }
+
+private:
+  static constexpr int kGridVectors = 9; // X B R Change Residual Z Direction ADirection Solution
+  static constexpr int kDotBlocks = 264;  // 2 blocks per SM of an H100
+  struct LevelBuffers
+  {
+    std::size_t n = 0;
+    DeviceBuffer RowStart, Col, Cond, Diag, MemberStart, Members, ParentAggregate;
+    DeviceBuffer V[3]; // X B R
+  };
+  static unsigned Blocks(long n) { return static_cast<unsigned>((std::max(n, 1L) + kBlock - 1) / kBlock); }
+  std::size_t N(int level) const { return this->Levels[level]->n; }
+  float* Vec(int level, SynVec v)
+  {
+    const int i = static_cast<int>(v);
+    return level == 0 ? this->Grid[i].f() : this->Levels[level]->V[i].f();
+  }
+
+  DeviceBuffer& Radiance;
+  std::size_t Points;
+  const SyntheticOperator* Op = nullptr;
+  DeviceBuffer G, Diag, Active, Before, Inverse, Partials;
+  DeviceBuffer Grid[kGridVectors];
+  std::vector<std::unique_ptr<LevelBuffers>> Levels;
+};
 
 // ---------------------------------------------------------------- the iteration
 class CudaIteration : public IterationSession
@@ -288,10 +582,18 @@ public:
     return Status::Success();
   }
 
+  SyntheticDevice* SyntheticSolver() override
+  {
+    if (!this->Synthetic)
+      this->Synthetic.reset(new CudaSynthetic(this->Cur, this->Points));
+    return this->Synthetic.get();
+  }
+
 private:
   RteParams Params;
   std::size_t Points, Layer;
   DeviceBuffer Cur, Next, Source, Extinction, Albedo, Anisotropy, Phase, Residual;
+  std::unique_ptr<CudaSynthetic> Synthetic;
 };
 
 // Device-to-device copy bandwidth (bytes read + written per second) of the current device:
