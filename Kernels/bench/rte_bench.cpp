@@ -125,8 +125,8 @@ int main(int argc, char** argv)
        << std::thread::hardware_concurrency() << ", \"iterations_timed\": " << iterations
        << ",\n  \"runs\": [\n";
   bool first = true;
-  std::printf("%-8s %-14s %10s %10s %10s %10s %12s %10s %8s\n", "backend", "grid", "init ms",
-              "iter ms", "+resid ms", "render ms", "Gupd/s", "GB/s", "of peak");
+  std::printf("%-8s %-14s %10s %10s %10s %10s %10s %10s %12s %10s %8s\n", "backend", "grid", "init ms",
+              "iter ms", "+resid ms", "fcc ms", "fcc/10 ms", "render ms", "Gupd/s", "GB/s", "of peak");
   for (rte::BackendKind kind : kinds)
   {
     std::string note;
@@ -196,6 +196,28 @@ int main(int argc, char** argv)
       t1 = Clock::now();
       const double iterResidualMs = 1000.0 * Seconds(t0, t1) / withResidual;
 
+      // inside rte::RunFCCIteration (what the filter runs): the same sweeps with the loop's
+      // bookkeeping, the residual every iteration (the default) and every 10th; plain sweeps
+      auto fccMs = [&](int interval) {
+        rte::IterationOptions io;
+        io.maxIterations = iterations;
+        io.tolerance = 0.0;
+        io.residualInterval = interval;
+        io.acceleration = rte::IterationAcceleration::Off;
+        rte::RadianceField field = init.mediaRadiance;
+        rte::IterationReport report;
+        const rte::Status s = rte::RunFCCIteration(*backend, problem, init.source, field, io, report);
+        // between the first and the last residual of the convergence table: without the
+        // session's set-up (uploads) and the final download
+        if (!s || report.history.size() < 2)
+          return -1.0;
+        const rte::ConvergenceRecord& a = report.history.front();
+        const rte::ConvergenceRecord& b = report.history.back();
+        return 1000.0 * (b.seconds - a.seconds) / (b.iteration - a.iteration);
+      };
+      const double fccResidualEach = fccMs(1);
+      const double fccResidual10 = fccMs(10);
+
       rte::RadianceField radiance;
       session->Download(radiance);
       rte::RenderInputs inputs;
@@ -212,8 +234,9 @@ int main(int argc, char** argv)
       const double points = static_cast<double>(problem.StoredPoints());
       const double bytes = BytesPerIteration(problem);
       const double bw = bytes / (iterMs * 1e-3);
-      std::printf("%-8s %4dx%4dx%4d %10.1f %10.3f %10.3f %10.1f %12.3f %10.2f %7.1f%%\n",
-                  rte::BackendKindName(kind), z.nx, z.ny, z.nz, initMs, iterMs, iterResidualMs, renderMs,
+      std::printf("%-8s %4dx%4dx%4d %10.1f %10.3f %10.3f %10.3f %10.3f %10.1f %12.3f %10.2f %7.1f%%\n",
+                  rte::BackendKindName(kind), z.nx, z.ny, z.nz, initMs, iterMs, iterResidualMs,
+                  fccResidualEach, fccResidual10, renderMs,
                   points / (iterMs * 1e-3) / 1e9, bw / 1e9, peak > 0 ? 100.0 * bw / peak : 0.0);
       if (!first)
         json << ",\n";
@@ -222,6 +245,8 @@ int main(int argc, char** argv)
            << backend->Description() << "\", \"grid\": [" << z.nx << ", " << z.ny << ", " << z.nz
            << "], \"initial_approximation_ms\": " << initMs << ", \"iteration_ms\": " << iterMs
            << ", \"iteration_with_residual_ms\": " << iterResidualMs
+           << ", \"fcc_iteration_ms\": " << fccResidualEach
+           << ", \"fcc_iteration_residual10_ms\": " << fccResidual10
            << ", \"render_ms\": " << renderMs << ", \"render_size\": [" << renderW << ", "
            << renderH << "], \"point_updates_per_second\": " << points / (iterMs * 1e-3)
            << ", \"bytes_per_iteration\": " << bytes << ", \"effective_bandwidth_GBps\": "

@@ -490,6 +490,11 @@ public:
     , Layer(problem.LayerPoints())
   {
   }
+  ~CudaIteration() override
+  {
+    if (this->HostResidual)
+      cudaFreeHost(this->HostResidual);
+  }
 
   Status Setup(const Problem& problem, const RadianceField& source, const RadianceField& initial)
   {
@@ -509,6 +514,11 @@ public:
       st = Alloc(this->Phase, problem.phaseTable.size() * 4, problem.phaseTable.data(), "the phase table");
     if (st)
       st = Alloc(this->Residual, 2 * sizeof(double), nullptr, "the residual");
+    if (st && cudaMallocHost(reinterpret_cast<void**>(&this->HostResidual), 2 * sizeof(double)) != cudaSuccess)
+    {
+      (void)cudaGetLastError(); // pageable memory then (PageableResidual)
+      this->HostResidual = nullptr;
+    }
     return st;
   }
 
@@ -540,17 +550,18 @@ public:
       std::swap(this->Cur.ptr, this->Next.ptr);
       if (want)
       {
-        double r[2] = { 0.0, 0.0 };
-        RTE_CUDA_CHECK(cudaMemcpy(r, this->Residual.ptr, sizeof(r), cudaMemcpyDeviceToHost),
+        // into pinned memory: a 16-byte read without the pageable staging copy
+        double* r = this->HostResidual ? this->HostResidual : this->PageableResidual;
+        RTE_CUDA_CHECK(cudaMemcpyAsync(r, this->Residual.ptr, 2 * sizeof(double), cudaMemcpyDeviceToHost),
                        "the iteration kernel");
+        RTE_CUDA_CHECK(cudaStreamSynchronize(0), "the iteration kernel");
         residual->change = r[0];
         residual->magnitude = r[1];
       }
     }
-    if (!residual)
-    {
-      RTE_CUDA_CHECK(cudaDeviceSynchronize(), "the iteration kernel");
-    }
+    // Without a residual nothing waits here: the launches queue on the stream, and the next
+    // read (a residual, a halo layer, the download) waits for them. The loop of
+    // rte::RunFCCIteration then keeps the GPU busy between residuals.
     return Status::Success();
   }
 
@@ -594,6 +605,8 @@ private:
   std::size_t Points, Layer;
   DeviceBuffer Cur, Next, Source, Extinction, Albedo, Anisotropy, Phase, Residual;
   std::unique_ptr<CudaSynthetic> Synthetic;
+  double* HostResidual = nullptr; // pinned
+  double PageableResidual[2] = { 0.0, 0.0 };
 };
 
 // Device-to-device copy bandwidth (bytes read + written per second) of the current device:

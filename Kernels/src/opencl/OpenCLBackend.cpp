@@ -588,7 +588,9 @@ public:
         e |= clSetKernelArg(k, 12, 2 * this->CL.GroupSize * sizeof(float), nullptr);
         if (e != CL_SUCCESS)
           return Status::Error(ErrorCode::BackendError, "setting the iteration kernel's arguments failed");
-        Status st = this->CL.Run1D(k, this->Owned, "the iteration kernel");
+        // queued without waiting: the blocking read of the residual (or of a layer, or the
+        // download) waits for the sweeps before it
+        Status st = this->CL.Enqueue1D(k, this->Owned, "the iteration kernel");
         if (!st)
           return st;
       }
