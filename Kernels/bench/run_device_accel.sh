@@ -1,35 +1,52 @@
 #!/usr/bin/env bash
-# Issue 14 on a GPU machine (through the `device` tool): build the solver core (no ParaView),
-# run the acceleration and backend tests, and rte_accel_bench on the CPU backend (all cores) and
-# on CUDA (the acceleration through the generic host path, forced: Auto leaves it off there).
-#   bash Kernels/bench/run_device_accel.sh build|cpu|cuda [scenes]
-# Results land in $OUT (or ./device-out); the build goes to build-device/ (kept between calls).
+# Issues 14 and 15 on a GPU machine (through the `device` tool): build the solver core (no
+# ParaView), run the GPU tests, the acceleration benchmark on CUDA (the correction solved on the
+# device) and on the CPU backend (all cores) in the same run, and rte_bench (the bare sweep
+# against the sweeps inside RunFCCIteration).
+#   bash Kernels/bench/run_device_accel.sh build|tests|cuda|cpu|bench|all [scenes]
+# Results land in $OUT (or ./device-out), at most 7 files; the build goes to build-device/ (kept
+# between calls while the machine stays warm). Each step is bounded by `timeout` so that a slow
+# step cannot take the others' results with it.
 set -uo pipefail
 OUT=${OUT:-device-out}
 mkdir -p "$OUT"
 B=build-device
-STEP=${1:-build}
+STEP=${1:-all}
+SUMMARY="$OUT/summary.log"
 case "$STEP" in
   build)
-    { nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv; nvcc --version | tail -2; nproc; } \
-      > "$OUT/machine.txt" 2>&1
-    cat "$OUT/machine.txt"
+    { nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.max.sm,clocks.max.mem --format=csv
+      nvcc --version | tail -2; nproc; } > "$OUT/machine.txt" 2>&1
+    cat "$OUT/machine.txt" | tee -a "$SUMMARY"
     GEN=""
     command -v ninja >/dev/null && GEN="-G Ninja"
     cmake -S Kernels -B $B $GEN -DCMAKE_BUILD_TYPE=Release -DRTE_ENABLE_CUDA=ON -DRTE_ENABLE_OPENCL=ON \
-      -DCMAKE_CUDA_ARCHITECTURES=90 > "$OUT/configure.log" 2>&1 || { tail -30 "$OUT/configure.log"; exit 1; }
-    cmake --build $B -j"$(nproc)" > "$OUT/build.log" 2>&1 || { tail -40 "$OUT/build.log"; exit 1; }
-    (cd $B && RTE_REQUIRE_BACKENDS=CUDA ctest --output-on-failure -R "Acceleration|HardCases|Backends.CUDA") \
+      -DCMAKE_CUDA_ARCHITECTURES=90 > "$OUT/build.log" 2>&1 || { tail -30 "$OUT/build.log"; exit 1; }
+    cmake --build $B -j"$(nproc)" >> "$OUT/build.log" 2>&1 || { tail -40 "$OUT/build.log"; exit 1; }
+    echo "build: ok" | tee -a "$SUMMARY"
+    ;;
+  tests)
+    (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout 200 ctest -j4 --output-on-failure \
+      -R "Acceleration.CUDA|HardCases.CUDA|Backends.CUDA|Physics.CUDA|RandomScenes.CUDA|Effects.CUDA") \
       > "$OUT/ctest.log" 2>&1
-    grep -E "tests passed|Failed|Passed|Skipped|FAIL|accelerated vs" "$OUT/ctest.log"
-    $B/tests/rte_test_backends CUDA > "$OUT/backends_cuda.log" 2>&1
-    grep -E "vs CPU|FAIL" "$OUT/backends_cuda.log"
+    grep -E "tests passed|Failed|Passed|Skipped|FAIL|Timeout" "$OUT/ctest.log" | tee -a "$SUMMARY"
     ;;
   cpu|cuda)
     BACKEND=CPU
     [ "$STEP" = cuda ] && BACKEND=CUDA
     SCENES=${2:-a050,a090,a099,a100,cloud}
-    $B/bench/rte_accel_bench --backend $BACKEND --scenes "$SCENES" --json "$OUT/accel_$STEP.json" 2>&1 \
-      | tee "$OUT/accel_$STEP.log"
+    timeout 200 $B/bench/rte_accel_bench --backend $BACKEND --scenes "$SCENES" --json "$OUT/accel_$STEP.json" \
+      2>&1 | tee -a "$SUMMARY"
+    ;;
+  bench)
+    timeout 150 $B/bench/rte_bench --backend CUDA --sizes ${2:-128x128x64,256x256x256,512x512x512} \
+      --iterations 100 --json "$OUT/bench_cuda.json" 2>&1 | tee -a "$SUMMARY"
+    ;;
+  all)
+    bash "$0" build || exit 1
+    bash "$0" tests
+    bash "$0" cuda a050,a090,a099,a100,cloud
+    bash "$0" cpu a050,a090,a099,a100
+    bash "$0" bench
     ;;
 esac
