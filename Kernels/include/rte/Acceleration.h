@@ -87,9 +87,9 @@ constexpr double kSyntheticDivergenceGrowth = 1.05;
 // = 0.38) 3x slower accelerated, albedo 0.9 (0.076) 1.7x faster, 0.99 16x faster.
 constexpr double kSyntheticMaxAbsorptionOpacity = 0.2;
 // Auto turns the acceleration on when at least this fraction of the medium's points (sigma_t > 0)
-// get the correction and are slow (above), and the backend is the CPU one (OpenCL and CUDA read the scalar moment back
-// and write the correction layer by layer per accelerated sweep: a device-side correction is
-// still to come, issue 14).
+// get the correction and are slow (above), on the CPU backend and on one-rank OpenCL / CUDA
+// (solved on the device: SyntheticDevice); not on GPU slabs, where the correction is solved on
+// the host and the radiance moves through it layer by layer per corrected sweep.
 constexpr double kSyntheticMinActiveFraction = 0.01;
 
 // Host memory the acceleration needs per point of the whole grid (the 12-neighbour operator, its

@@ -84,8 +84,8 @@ struct IterationOptions
   int haloExchangePeriod = 1;   // K: exchange boundary layers every K iterations
   int residualInterval = 1;     // compute the residual every this many iterations
   InScatterQuadrature quadrature = InScatterQuadrature::Midpoint;
-  // Diffusion synthetic acceleration (rte/Acceleration.h). Auto: on for the CPU backend when at
-  // least 1% of the medium is thick and scattering enough to gain from it.
+  // Diffusion synthetic acceleration (rte/Acceleration.h). Auto: on when at least 1% of the
+  // medium is thick and scattering enough to gain from it (CPU; one-rank OpenCL/CUDA on the device).
   IterationAcceleration acceleration = IterationAcceleration::Auto;
   // TimeLimit: stop (with the solution so far, StopReason TimeLimit) at the first residual
   // after this many seconds of iterating; 0: no limit. On slabs any rank's clock stops all.
