@@ -1,7 +1,7 @@
 // rte_accel_bench -- plain against accelerated FCC iteration (issue 14): iterations, seconds and
 // the distance from the converged solution at a ladder of tolerances, per scene, in one run.
 //
-//   rte_accel_bench --backend CPU --json out.json [--scenes a050,a090,a099,a100,cloud,cube256]
+//   rte_accel_bench --backend CPU --json out.json [--scenes a050,a090,a099,a100,cloud,cloud256,cloud512,cube128,cube256]
 //
 // For every scene: InitialApproximation once; a reference iteration (plain, tolerance 1e-10);
 // then plain at 1e-4 ... 1e-8 and accelerated (Acceleration = Diffusion synthetic) at
@@ -42,6 +42,13 @@ rte::Scene SceneByName(const std::string& name, std::string& label)
     label = "Cloud 128x128x64 (demo scene)";
     return rte::MakeScene(rte::SceneKind::Cloud, o);
   }
+  if (name == "cloud256" || name == "cloud512")
+  {
+    const int n = name == "cloud256" ? 256 : 512;
+    o.dims = { { n, n, n } };
+    label = "Cloud " + std::to_string(n) + "^3";
+    return rte::MakeScene(rte::SceneKind::Cloud, o);
+  }
   o.extinction = 1.0;
   o.dims = { { 64, 64, 64 } };
   if (name == "cube128" || name == "cube256")
@@ -54,8 +61,8 @@ rte::Scene SceneByName(const std::string& name, std::string& label)
   }
   if (name != "a050" && name != "a090" && name != "a099" && name != "a100")
   {
-    std::fprintf(stderr, "rte_accel_bench: unknown scene '%s' (a050, a090, a099, a100, cloud, cube128, "
-                 "cube256)\n", name.c_str());
+    std::fprintf(stderr, "rte_accel_bench: unknown scene '%s' (a050, a090, a099, a100, cloud, cloud256, "
+                 "cloud512, cube128, cube256)\n", name.c_str());
     std::exit(2);
   }
   const double a = name == "a050" ? 0.5 : name == "a090" ? 0.9 : name == "a099" ? 0.99 : 1.0;
