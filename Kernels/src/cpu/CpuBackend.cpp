@@ -680,7 +680,10 @@ public:
     image.height = camera.height;
     image.radiance.assign(static_cast<std::size_t>(camera.width) * camera.height, 0.0f);
     image.opacity.assign(image.radiance.size(), 0.0f);
-    const int batch = std::max(1, camera.height / 10);
+    // batches of rows between progress reports (and abort checks): 1/50 of the image, so that
+    // an abort is honoured within a fraction of a second also for a slow, large render (a
+    // tenth of 800 x 600 at a fine sample distance took 2 s on a loaded 2-core machine)
+    const int batch = std::max(1, camera.height / 50);
     for (int y0 = 0; y0 < camera.height; y0 += batch)
     {
       const int y1 = std::min(camera.height, y0 + batch);
