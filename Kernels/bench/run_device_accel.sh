@@ -26,7 +26,7 @@ case "$STEP" in
     echo "build: ok" | tee -a "$SUMMARY"
     ;;
   tests)
-    (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout 200 ctest -j4 --output-on-failure \
+    (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout ${T_TESTS:-200} ctest -j4 --output-on-failure \
       -R "Acceleration.CUDA|HardCases.CUDA|Backends.CUDA|Physics.CUDA|RandomScenes.CUDA|Effects.CUDA") \
       > "$OUT/ctest.log" 2>&1
     grep -E "tests passed|Failed|Passed|Skipped|FAIL|Timeout" "$OUT/ctest.log" | tee -a "$SUMMARY"
@@ -35,18 +35,19 @@ case "$STEP" in
     BACKEND=CPU
     [ "$STEP" = cuda ] && BACKEND=CUDA
     SCENES=${2:-a050,a090,a099,a100,cloud}
-    timeout 200 $B/bench/rte_accel_bench --backend $BACKEND --scenes "$SCENES" --json "$OUT/accel_$STEP.json" \
+    timeout ${T_ACCEL:-200} $B/bench/rte_accel_bench --backend $BACKEND --scenes "$SCENES" --json "$OUT/accel_$STEP.json" \
       2>&1 | tee -a "$SUMMARY"
     ;;
   bench)
-    timeout 150 $B/bench/rte_bench --backend CUDA --sizes ${2:-128x128x64,256x256x256,512x512x512} \
+    timeout ${T_BENCH:-150} $B/bench/rte_bench --backend CUDA --sizes ${2:-128x128x64,256x256x256,512x512x512} \
       --iterations 100 --json "$OUT/bench_cuda.json" 2>&1 | tee -a "$SUMMARY"
     ;;
   all)
+    # one call of at most 600 s on a fresh machine: each step bounded (seconds)
     bash "$0" build || exit 1
-    bash "$0" tests
-    bash "$0" cuda a050,a090,a099,a100,cloud
-    bash "$0" cpu a050,a090,a099,a100
-    bash "$0" bench
+    T_TESTS=120 bash "$0" tests
+    T_ACCEL=90 bash "$0" cuda a050,a090,a099,a100,cloud
+    T_ACCEL=130 bash "$0" cpu a050,a090,a099,a100
+    T_BENCH=60 bash "$0" bench 128x128x64,256x256x256
     ;;
 esac
