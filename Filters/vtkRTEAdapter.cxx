@@ -1,8 +1,11 @@
 #include "vtkRTEAdapter.h"
 
+#include "vtkAOSDataArrayTemplate.h"
 #include "vtkAlgorithm.h"
+#include "vtkArrayDispatch.h"
 #include "vtkCellData.h"
 #include "vtkDataArray.h"
+#include "vtkDataArrayRange.h"
 #include "vtkDoubleArray.h"
 #include "vtkFieldData.h"
 #include "vtkFloatArray.h"
@@ -10,10 +13,12 @@
 #include "vtkMatrix3x3.h"
 #include "vtkNew.h"
 #include "vtkPointData.h"
+#include "vtkSmartPointer.h"
 #include "vtkStringArray.h"
 
 #include <chrono>
 #include <csignal>
+#include <cfloat>
 #include <cmath>
 #include <memory>
 #include <sstream>
@@ -117,6 +122,77 @@ std::size_t LocalPointCount(vtkImageData* image, Association association)
     : static_cast<std::size_t>(image->GetNumberOfCells());
 }
 
+namespace
+{
+// Array conversion without a virtual call per value: vtkArrayDispatch resolves the concrete
+// array type once, and the value range reads its memory directly.
+struct ToFloatWorker
+{
+  template <typename ArrayT>
+  void operator()(ArrayT* array, float* out) const
+  {
+    const auto values = vtk::DataArrayValueRange<1>(array);
+    float* o = out;
+    for (const auto v : values)
+    {
+      const double d = static_cast<double>(v); // beyond the float range: +-inf, not undefined
+      *o++ = d > FLT_MAX ? INFINITY : (d < -FLT_MAX ? -INFINITY : static_cast<float>(d));
+    }
+  }
+};
+
+// A 12-component radiance array (tuple-major, world units) into the solver's direction-major
+// field, divided by `scale`; the first non-finite or negative value is reported.
+struct ReadRadianceWorker
+{
+  template <typename ArrayT>
+  void operator()(ArrayT* array, double scale, rte::RadianceField* field, vtkIdType* badValue) const
+  {
+    const auto values = vtk::DataArrayValueRange<RTE_NUM_DIRS>(array);
+    const std::size_t n = field->points;
+    float* data = field->data.data();
+    const double inverse = 1.0 / scale;
+    vtkIdType index = 0;
+    for (const auto raw : values)
+    {
+      const double v = static_cast<double>(raw) * inverse;
+      if (!std::isfinite(v) || v < 0.0 || v > FLT_MAX)
+      {
+        *badValue = index;
+        return;
+      }
+      const std::size_t p = static_cast<std::size_t>(index / RTE_NUM_DIRS);
+      const int d = static_cast<int>(index % RTE_NUM_DIRS);
+      data[d * n + p] = static_cast<float>(v);
+      ++index;
+    }
+  }
+};
+// Any shape: every value, divided.
+struct CopyWorker
+{
+  template <typename ArrayT>
+  void operator()(ArrayT* array, float* out, double divide) const
+  {
+    const auto values = vtk::DataArrayValueRange(array);
+    const double inverse = 1.0 / divide;
+    float* o = out;
+    for (const auto v : values)
+    {
+      const double d = static_cast<double>(v) * inverse;
+      *o++ = d > FLT_MAX ? INFINITY : (d < -FLT_MAX ? -INFINITY : static_cast<float>(d));
+    }
+  }
+};
+} // namespace
+
+void CopyValues(vtkDataArray* array, float* out, double divide)
+{
+  CopyWorker worker;
+  if (!vtkArrayDispatch::Dispatch::Execute(array, worker, out, divide))
+    worker(array, out, divide);
+}
+
 bool ToFloat(vtkDataArray* array, const char* what, std::size_t expected, std::vector<float>& out,
              std::string& message)
 {
@@ -140,33 +216,60 @@ bool ToFloat(vtkDataArray* array, const char* what, std::size_t expected, std::v
     return false;
   }
   out.resize(expected);
-  for (std::size_t i = 0; i < expected; ++i)
-  {
-    const double v = array->GetComponent(static_cast<vtkIdType>(i), 0);
-    // keep out-of-range values visible to the validation (no silent clamping): huge values
-    // become +-inf, which the core rejects with the point and value named
-    out[i] = static_cast<float>(v);
-  }
+  // keep out-of-range values visible to the validation (no silent clamping): huge values
+  // become +-inf, which the core rejects with the point and value named
+  ToFloatWorker worker;
+  if (!vtkArrayDispatch::Dispatch::Execute(array, worker, out.data()))
+    worker(array, out.data()); // an array type outside the dispatch list: through vtkDataArray
   return true;
 }
 
 namespace
 {
-bool NeedsDouble(const float* values, std::size_t n, double scale)
+// The type of an output array depends on the unit scale alone (never on the values, so it does
+// not change between runs of a scene): float unless the scale from solver to world units is so
+// large or small that an O(1) solver value leaves the float range's comfortable part.
+bool NeedsDouble(double scale)
+{
+  const double a = std::fabs(scale);
+  return a > 1.0e20 || (a != 0.0 && a < 1.0e-20);
+}
+
+template <typename ValueT>
+vtkSmartPointer<vtkDataArray> NewArray(std::size_t tuples, int components, ValueT** values)
+{
+  vtkSmartPointer<vtkAOSDataArrayTemplate<ValueT>> a =
+    vtkSmartPointer<vtkAOSDataArrayTemplate<ValueT>>::New();
+  a->SetNumberOfComponents(components);
+  a->SetNumberOfTuples(static_cast<vtkIdType>(tuples));
+  *values = a->GetPointer(0);
+  return a;
+}
+
+template <typename ValueT>
+void Scaled(const float* values, std::size_t n, double scale, ValueT* out)
 {
   if (scale == 1.0)
   {
-    return false;
+    for (std::size_t i = 0; i < n; ++i)
+      out[i] = static_cast<ValueT>(values[i]);
+    return;
   }
   for (std::size_t i = 0; i < n; ++i)
+    out[i] = static_cast<ValueT>(static_cast<double>(values[i]) * scale);
+}
+
+// direction-major [d * points + firstPoint + p] to tuple-major [p * 12 + d], scaled
+template <typename ValueT>
+void Interleaved(const rte::RadianceField& field, std::size_t firstPoint, std::size_t tuples,
+                 double scale, ValueT* out)
+{
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
-    const double v = std::fabs(static_cast<double>(values[i]) * scale);
-    if (v > 1.0e37 || (v != 0.0 && v < 1.0e-37))
-    {
-      return true;
-    }
+    const float* from = field.data.data() + d * field.points + firstPoint;
+    for (std::size_t p = 0; p < tuples; ++p)
+      out[p * RTE_NUM_DIRS + d] = static_cast<ValueT>(static_cast<double>(from[p]) * scale);
   }
-  return false;
 }
 } // namespace
 
@@ -175,27 +278,17 @@ void AddArray(vtkDataSetAttributes* attributes, const char* name, const float* v
 {
   const std::size_t n = tuples * components;
   vtkSmartPointer<vtkDataArray> array;
-  if (NeedsDouble(values, n, scale))
+  if (NeedsDouble(scale))
   {
-    vtkNew<vtkDoubleArray> a;
-    a->SetNumberOfComponents(components);
-    a->SetNumberOfTuples(static_cast<vtkIdType>(tuples));
-    for (std::size_t i = 0; i < n; ++i)
-    {
-      a->SetValue(static_cast<vtkIdType>(i), static_cast<double>(values[i]) * scale);
-    }
-    array = a;
+    double* out = nullptr;
+    array = NewArray<double>(tuples, components, &out);
+    Scaled(values, n, scale, out);
   }
   else
   {
-    vtkNew<vtkFloatArray> a;
-    a->SetNumberOfComponents(components);
-    a->SetNumberOfTuples(static_cast<vtkIdType>(tuples));
-    for (std::size_t i = 0; i < n; ++i)
-    {
-      a->SetValue(static_cast<vtkIdType>(i), static_cast<float>(values[i] * scale));
-    }
-    array = a;
+    float* out = nullptr;
+    array = NewArray<float>(tuples, components, &out);
+    Scaled(values, n, scale, out);
   }
   array->SetName(name);
   attributes->RemoveArray(name);
@@ -206,16 +299,22 @@ void AddRadianceArray(vtkDataSetAttributes* attributes, const char* name,
                       const rte::RadianceField& field, std::size_t firstPoint, std::size_t tuples,
                       double scale)
 {
-  std::vector<float> aos(tuples * RTE_NUM_DIRS);
-  for (std::size_t p = 0; p < tuples; ++p)
+  vtkSmartPointer<vtkDataArray> a;
+  if (NeedsDouble(scale))
   {
-    for (int d = 0; d < RTE_NUM_DIRS; ++d)
-    {
-      aos[p * RTE_NUM_DIRS + d] = field.data[d * field.points + firstPoint + p];
-    }
+    double* out = nullptr;
+    a = NewArray<double>(tuples, RTE_NUM_DIRS, &out);
+    Interleaved(field, firstPoint, tuples, scale, out);
   }
-  AddArray(attributes, name, aos.data(), tuples, RTE_NUM_DIRS, scale);
-  vtkDataArray* a = attributes->GetArray(name);
+  else
+  {
+    float* out = nullptr;
+    a = NewArray<float>(tuples, RTE_NUM_DIRS, &out);
+    Interleaved(field, firstPoint, tuples, scale, out);
+  }
+  a->SetName(name);
+  attributes->RemoveArray(name);
+  attributes->AddArray(a);
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
     int ox, oy, oz;
@@ -244,21 +343,19 @@ bool ReadRadianceArray(vtkDataSetAttributes* attributes, const char* name, doubl
   }
   const std::size_t n = static_cast<std::size_t>(a->GetNumberOfTuples());
   field.Resize(n);
-  for (std::size_t p = 0; p < n; ++p)
+  vtkIdType bad = -1;
+  ReadRadianceWorker worker;
+  if (!vtkArrayDispatch::Dispatch::Execute(a, worker, scale, &field, &bad))
+    worker(a, scale, &field, &bad);
+  if (bad >= 0)
   {
-    for (int d = 0; d < RTE_NUM_DIRS; ++d)
-    {
-      const double v = a->GetComponent(static_cast<vtkIdType>(p), d) / scale;
-      if (!std::isfinite(v) || v < 0.0)
-      {
-        message = std::string("array '") + name + "' has the value " +
-          std::to_string(a->GetComponent(static_cast<vtkIdType>(p), d)) + " at tuple " +
-          std::to_string(p) + ", component " + std::to_string(d) +
-          ": radiance must be finite and >= 0";
-        return false;
-      }
-      field.data[d * n + p] = static_cast<float>(v);
-    }
+    const vtkIdType p = bad / RTE_NUM_DIRS;
+    const int d = static_cast<int>(bad % RTE_NUM_DIRS);
+    std::ostringstream v;
+    v << a->GetComponent(p, d);
+    message = std::string("array '") + name + "' has the value " + v.str() + " at tuple " +
+      std::to_string(p) + ", component " + std::to_string(d) + ": radiance must be finite and >= 0";
+    return false;
   }
   return true;
 }

@@ -54,6 +54,11 @@ rte::Slab LocalSlab(vtkImageData* image, const int wholeExtent[6], Association a
 // Attributes (point or cell data) of an association.
 vtkDataSetAttributes* Attributes(vtkImageData* image, Association association);
 
+// All values of `array` (tuple-major, any number of components) as floats into `out`, divided
+// by `divide`; through vtkArrayDispatch (no virtual call per value). `out` holds
+// tuples x components values; the caller checks the shape.
+void CopyValues(vtkDataArray* array, float* out, double divide = 1.0);
+
 // Copy a 1-component numeric array to float, checking its size and component count.
 bool ToFloat(vtkDataArray* array, const char* what, std::size_t expected,
              std::vector<float>& out, std::string& message);

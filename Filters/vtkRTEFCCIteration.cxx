@@ -362,8 +362,7 @@ int vtkRTEFCCIteration::RequestData(
     if (static_cast<std::size_t>(d->GetNumberOfTuples()) == n && d->GetNumberOfComponents() == 1)
     {
       diffusion.resize(n);
-      for (std::size_t p = 0; p < n; ++p)
-        diffusion[p] = static_cast<float>(d->GetComponent(static_cast<vtkIdType>(p), 0) / scale);
+      rtevtk::CopyValues(d, diffusion.data(), scale);
     }
   }
   std::vector<float> media = rte::OutputMediaFluence(problem, radiance, report.iterations, &diffusion);
@@ -396,6 +395,13 @@ int vtkRTEFCCIteration::RequestData(
   rtevtk::AddArray(attr, rtevtk::kMediaFluence, media.data(), n, 1, scale);
   rtevtk::AddArray(attr, rtevtk::kTotalFluence, total.data(), n, 1, scale);
   attr->SetActiveScalars(rtevtk::kTotalFluence);
+  if (!this->OutputRadiance)
+  {
+    // fluence only: the 12-direction arrays (48 bytes per point each) leave the output; the
+    // filter's own cache keeps the solution for the next run (StartFrom)
+    attr->RemoveArray(rtevtk::kMediaRadiance);
+    attr->RemoveArray(rtevtk::kSource);
+  }
   if (slab.parallel.distributed)
   {
     rtevtk::MarkSlabGhosts(output, slab.wholeExtent, assoc, slab.owned.zBegin, slab.owned.zEnd);
@@ -423,6 +429,7 @@ int vtkRTEFCCIteration::RequestData(
   rtevtk::SetFieldValue(fd, "AccelerationSolves", report.accelerationSolves);
   rtevtk::SetFieldValue(fd, "AccelerationTurnedOffAt", report.accelerationTurnedOffAt);
   rtevtk::SetFieldValue(fd, "AccelerationSeconds", report.accelerationSeconds);
+  rtevtk::SetFieldValue(fd, "RadianceOmitted", this->OutputRadiance ? 0 : 1);
 
   // the energy bookkeeping, summed over the ranks
   const int numLights = static_cast<int>(problem.lights.size());
@@ -431,11 +438,7 @@ int vtkRTEFCCIteration::RequestData(
   if (n > 0 && tau && tau->GetNumberOfComponents() == numLights &&
     static_cast<std::size_t>(tau->GetNumberOfTuples()) == n)
   {
-    for (std::size_t i = 0; i < depth.size(); ++i)
-    {
-      depth[i] = static_cast<float>(tau->GetComponent(
-        static_cast<vtkIdType>(i / numLights), static_cast<int>(i % numLights)));
-    }
+    rtevtk::CopyValues(tau, depth.data());
   }
   rte::EnergyBalance eb;
   if (n > 0 && crop)

@@ -82,6 +82,16 @@ public:
   ///@}
 
   ///@{
+  /// When on (default) the output carries the 12-direction media radiance and the source
+  /// (MediaRadiance, Source: 48 bytes per point each in memory, 96 together in a written file),
+  /// which RTE Volume Render's media term reads. Off: fluence only (MediaFluence,
+  /// TotalFluence and the rest); the field data RadianceOmitted says so.
+  vtkSetMacro(OutputRadiance, bool);
+  vtkGetMacro(OutputRadiance, bool);
+  vtkBooleanMacro(OutputRadiance, bool);
+  ///@}
+
+  ///@{
   /// 0 Auto, 1 CPU, 2 OpenCL, 3 CUDA.
   vtkSetMacro(Backend, int);
   vtkGetMacro(Backend, int);
@@ -106,6 +116,7 @@ protected:
   int Backend = 0;
   int StartFrom = 0;
   bool UseAccuracyPreset = true;
+  bool OutputRadiance = true;
 
 private:
   struct Cache;

@@ -121,18 +121,21 @@ int vtkRTEVolumeRender::RequestData(
     }
     else
     {
-      for (std::size_t p = 0; p < n; ++p)
-      {
-        for (int l = 0; l < numLights; ++l)
-        {
-          depth[p * numLights + l] =
-            static_cast<float>(tau->GetComponent(static_cast<vtkIdType>(p), l));
-        }
-      }
+      rtevtk::CopyValues(tau, depth.data());
     }
     if (ok && includeMedia)
     {
-      ok = rtevtk::ReadRadianceArray(attr, rtevtk::kMediaRadiance, scale, radiance, message);
+      vtkDataArray* omitted =
+        input->GetFieldData() ? input->GetFieldData()->GetArray("RadianceOmitted") : nullptr;
+      if (!attr->GetArray(rtevtk::kMediaRadiance) && omitted && omitted->GetTuple1(0) != 0.0)
+      {
+        ok = false;
+        message = "The input has no 'MediaRadiance': the FCC Iteration's OutputRadiance is off "
+                  "(fluence only). Turn OutputRadiance on to render the media term, or "
+                  "IncludeMediaTerm off for the direct term alone";
+      }
+      else
+        ok = rtevtk::ReadRadianceArray(attr, rtevtk::kMediaRadiance, scale, radiance, message);
     }
   }
   else if (ok)

@@ -263,6 +263,10 @@
         </EnumerationDomain>
         <Documentation>Where the iteration starts. Auto: raising NumberOfIterations from N to N + M continues the previous run (M more iterations, the convergence table goes on); a changed input on the same lattice with the same number of lights (a moved light, an edited medium) starts from the previous solution, which the fixed point does not depend on and which is usually closer than the initial approximation; otherwise from the input's media term. Initial approximation: always start from the input's media term. The field data StartedFrom says which applied.</Documentation>
       </IntVectorProperty>
+      <IntVectorProperty name="OutputRadiance" command="SetOutputRadiance" number_of_elements="1" default_values="1" panel_visibility="advanced">
+        <BooleanDomain name="bool" />
+        <Documentation>Keep the 12-direction arrays MediaRadiance and Source in the output (default). RTE Volume Render's media term reads MediaRadiance. Off: fluence only (MediaFluence, TotalFluence, DirectFluence and the medium), which saves 48 bytes per point of memory (the solution's own MediaRadiance array) and 96 bytes per point in a written file; the field data RadianceOmitted says so (docs/Memory.md).</Documentation>
+      </IntVectorProperty>
       <IntVectorProperty name="HaloExchangePeriod" command="SetHaloExchangePeriod" number_of_elements="1" default_values="1" panel_visibility="advanced">
         <IntRangeDomain name="range" min="1" max="64" />
         <Documentation>Distributed runs: exchange the slab boundary layers with the neighbouring ranks every K iterations (the paper's trade of convergence speed for communication). No effect on one rank.</Documentation>

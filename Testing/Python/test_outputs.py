@@ -1,0 +1,101 @@
+"""What the filters write and read (issue 17: the fluence-only option, array conversion):
+
+- FCCIteration's OutputRadiance off leaves MediaRadiance and Source out of the output and
+  changes no fluence value (compared exactly with the same run with it on); the field data
+  RadianceOmitted says so; RTE Volume Render then fails naming OutputRadiance, and renders the
+  direct term with IncludeMediaTerm off.
+- The input arrays are converted through vtkArrayDispatch whatever their type: an extinction
+  array given as double, as float and as 32-bit int (integral values) gives the same solution
+  (exactly, since every value is exactly representable in float).
+- The output arrays keep their type between runs (float32 at ordinary units), also when the
+  light power changes by 1e6 (the type depends on the unit scale, not on the values).
+"""
+import numpy as np
+from paraview.simple import *  # noqa: F401,F403
+from vtkmodules.util.numpy_support import vtk_to_numpy
+from vtkmodules.vtkCommonCore import vtkOutputWindow, vtkStringOutputWindow
+import rtetest
+
+args = rtetest.parse_args()
+rtetest.load_plugin(args.plugin, globals())
+default_window = vtkOutputWindow.GetInstance()
+
+
+def captured(fn):
+    capture = vtkStringOutputWindow()
+    vtkOutputWindow.SetInstance(capture)
+    try:
+        result = fn()
+    finally:
+        vtkOutputWindow.SetInstance(default_window)
+    return result, capture.GetOutput()
+
+
+scene = RTEScene(Scene="Cloud", Dimensions=[24, 24, 12])
+init = RTEInitialApproximation(Input=scene, ExtinctionArray=["POINTS", "Extinction"],
+                               LightPosition=[12.0, -6.0, 8.0], LightPower=50.0)
+full = RTEFCCIteration(Input=init, NumberOfIterations=60, Tolerance=1e-6)
+lean = RTEFCCIteration(Input=init, NumberOfIterations=60, Tolerance=1e-6, OutputRadiance=0)
+a = rtetest.fetch(full)
+b = rtetest.fetch(lean)
+names = lambda d: sorted(d.GetPointData().GetArrayName(i) for i in range(d.GetPointData().GetNumberOfArrays()))
+rtetest.check("MediaRadiance" in names(a) and "Source" in names(a),
+              "OutputRadiance on: the 12-direction arrays are in the output", names(a),
+              "MediaRadiance and Source")
+rtetest.check("MediaRadiance" not in names(b) and "Source" not in names(b),
+              "OutputRadiance off: MediaRadiance and Source left out", names(b), "neither")
+rtetest.check(rtetest.field_value(b, "RadianceOmitted") == 1 and rtetest.field_value(a, "RadianceOmitted") == 0,
+              "field data RadianceOmitted", (rtetest.field_value(a, "RadianceOmitted"),
+                                            rtetest.field_value(b, "RadianceOmitted")), "(0, 1)")
+for name in ("TotalFluence", "MediaFluence", "DirectFluence"):
+    fa = rtetest.point_array(a, name)
+    fb = rtetest.point_array(b, name)
+    diff = float(np.max(np.abs(fa - fb)))
+    rtetest.check(diff == 0.0 and fa.size == 24 * 24 * 12, "%s identical with OutputRadiance off" % name,
+                  diff, 0)
+ra = a.GetPointData().GetArray("MediaRadiance")
+saved = ra.GetNumberOfTuples() * ra.GetNumberOfComponents() * ra.GetDataTypeSize()
+rtetest.check(saved == 48 * 24 * 24 * 12, "memory of the array left out (bytes per point)",
+              saved / (24 * 24 * 12), 48)
+
+render, text = captured(lambda: (lambda r: (r.UpdatePipeline(), r)[1])(
+    RTEVolumeRender(Input=lean, ImageResolution=[40, 30])))
+rtetest.check("OutputRadiance" in text and render.GetDataInformation().GetNumberOfPoints() == 0,
+              "VolumeRender on a fluence-only input fails naming OutputRadiance",
+              next((l[l.find("ERR"):][:200] for l in text.splitlines() if "OutputRadiance" in l), "(no such message)"),
+              "names OutputRadiance")
+direct_only = RTEVolumeRender(Input=lean, ImageResolution=[40, 30], IncludeMediaTerm=0)
+img = rtetest.fetch(direct_only)
+rtetest.check(img.GetNumberOfPoints() == 1200, "VolumeRender with IncludeMediaTerm off renders it",
+              img.GetNumberOfPoints(), 1200)
+
+# input arrays of other types, through the dispatch
+solutions = {}
+for kind in ("Double", "Float", "Int"):
+    # integral extinction values (0..3 /unit) so that every type holds them exactly
+    calc = Calculator(Input=scene, ResultArrayName="ExtinctionTyped", ResultArrayType=kind,
+                      Function="floor(Extinction*2)")
+    i2 = RTEInitialApproximation(Input=calc, ExtinctionArray=["POINTS", "ExtinctionTyped"],
+                                 LightPosition=[12.0, -6.0, 8.0], LightPower=50.0)
+    f2 = RTEFCCIteration(Input=i2, NumberOfIterations=20, Tolerance=0.0)
+    d = rtetest.fetch(f2)
+    typed = rtetest.fetch(calc).GetPointData().GetArray("ExtinctionTyped")
+    solutions[kind] = (typed.GetDataTypeAsString(), rtetest.point_array(d, "TotalFluence"))
+types = {k: v[0] for k, v in solutions.items()}
+rtetest.check(types == {"Double": "double", "Float": "float", "Int": "int"},
+              "the extinction arrays have the three types", types, "double, float, int")
+for kind in ("Double", "Int"):
+    diff = float(np.max(np.abs(solutions[kind][1] - solutions["Float"][1])))
+    rtetest.check(diff == 0.0 and np.max(solutions["Float"][1]) > 0,
+                  "a %s extinction array gives the float one's solution" % kind.lower(), diff, 0)
+
+# output array types do not depend on the values
+types_before = {n: a.GetPointData().GetArray(n).GetDataTypeAsString() for n in ("TotalFluence", "MediaRadiance", "MediaFluence")}
+init.LightPower = 5.0e7
+c = rtetest.fetch(full)
+types_after = {n: c.GetPointData().GetArray(n).GetDataTypeAsString() for n in ("TotalFluence", "MediaRadiance", "MediaFluence")}
+ratio = float(np.max(rtetest.point_array(c, "TotalFluence")) / np.max(rtetest.point_array(a, "TotalFluence")))
+rtetest.check(types_before == types_after and set(types_after.values()) == {"float"},
+              "output array types unchanged by a 1e6 brighter light", (types_before, types_after, "peak ratio %.3g" % ratio),
+              "float, unchanged")
+rtetest.finish()
