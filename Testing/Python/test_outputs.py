@@ -62,7 +62,7 @@ render, text = captured(lambda: (lambda r: (r.UpdatePipeline(), r)[1])(
     RTEVolumeRender(Input=lean, ImageResolution=[40, 30])))
 rtetest.check("OutputRadiance" in text and render.GetDataInformation().GetNumberOfPoints() == 0,
               "VolumeRender on a fluence-only input fails naming OutputRadiance",
-              next((l[l.find("ERR"):][:200] for l in text.splitlines() if "OutputRadiance" in l), "(no such message)"),
+              next((l.strip()[:200] for l in text.splitlines() if "OutputRadiance" in l), "(no such message)"),
               "names OutputRadiance")
 direct_only = RTEVolumeRender(Input=lean, ImageResolution=[40, 30], IncludeMediaTerm=0)
 img = rtetest.fetch(direct_only)
