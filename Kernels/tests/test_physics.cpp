@@ -355,6 +355,53 @@ void TestAbort()
               report.iterations == 10,
     "abort after 10 progress calls: %s, %d iterations", st.message.c_str(), report.iterations);
 }
+
+// Bit-reproducible on one backend and thread count (issue 18): the same problem iterated three
+// times (new sessions; the CPU backend with 2 threads, whose pool hands tiles out dynamically)
+// gives the same residuals to the last bit, the same stop iteration and the same radiance.
+void TestReproducible()
+{
+  rte::SceneOptions o;
+  o.dims = { { 40, 36, 28 } };
+  const rte::Scene scene = rte::MakeScene(rte::SceneKind::Cloud, o);
+  std::string note;
+  std::unique_ptr<rte::Backend> backend = rte::CreateBackend(g_kind, &note, 5);
+  rte::Problem problem;
+  rte::Status st = rte::MakeProblem(scene, rte::Slab(), problem);
+  rte::InitialApproximationResult init;
+  st = rte::RunInitialApproximation(*backend, problem, rte::BuildMarchField(problem),
+    rte::InitialApproximationOptions(), init);
+  RTE_CHECK(st.Ok(), "%s", st.message.c_str());
+  std::vector<double> first;
+  std::vector<float> firstRadiance;
+  int firstIterations = 0, differing = 0;
+  for (int run = 0; run < 3; ++run)
+  {
+    rte::IterationOptions io;
+    io.maxIterations = 400;
+    io.tolerance = 1e-6;
+    io.acceleration = rte::IterationAcceleration::Off;
+    rte::RadianceField radiance = init.mediaRadiance;
+    rte::IterationReport report;
+    st = rte::RunFCCIteration(*backend, problem, init.source, radiance, io, report);
+    RTE_CHECK(st.Ok(), "%s", st.message.c_str());
+    std::vector<double> residuals;
+    for (const rte::ConvergenceRecord& r : report.history)
+      residuals.push_back(r.change);
+    if (run == 0)
+    {
+      first = residuals;
+      firstRadiance = radiance.data;
+      firstIterations = report.iterations;
+      continue;
+    }
+    differing += (residuals != first || radiance.data != firstRadiance ||
+                  report.iterations != firstIterations) ? 1 : 0;
+  }
+  RTE_REPORT("reproducible: %d iterations, %zu residuals; %d of 2 repeated runs differ in a bit "
+             "(residual, stop iteration or radiance)", firstIterations, first.size(), differing);
+  RTE_CHECK(differing == 0, "%d of 2 repeated runs differ from the first", differing);
+}
 } // namespace
 
 int main(int argc, char** argv)
@@ -376,6 +423,7 @@ int main(int argc, char** argv)
   TestValidationRanges();
   TestIterationErrorEstimate();
   TestAbort();
+  TestReproducible();
   TestPhaseTableMoments();
   TestBallAverage();
   TestPureAbsorber();

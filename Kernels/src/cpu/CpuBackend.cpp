@@ -393,7 +393,6 @@ private:
   {
     const RteLattice& lat = this->Params.lat;
     const int workers = this->Pool.Size();
-    std::vector<double> change(workers, 0.0), magnitude(workers, 0.0);
     const float* cur = this->Cur;
     float* next = this->Nxt;
     const bool wantResidual = residual != nullptr;
@@ -414,9 +413,16 @@ private:
     }
     const int bands = (lat.ny + bandRows - 1) / bandRows;
     const int chunks = (layers + chunkLayers - 1) / chunkLayers;
-    this->Pool.ParallelFor(static_cast<std::size_t>(bands) * static_cast<std::size_t>(chunks), 1,
-      [&](std::size_t tBegin, std::size_t tEnd, int worker) {
-        double ch = 0.0, mag = 0.0;
+    const std::size_t tileCount = static_cast<std::size_t>(bands) * static_cast<std::size_t>(chunks);
+    // the residual per tile, summed in tile order afterwards: the same bits whichever thread
+    // swept which tile (the pool hands out tiles dynamically)
+    if (wantResidual)
+    {
+      this->TileChange.assign(tileCount, 0.0);
+      this->TileMagnitude.assign(tileCount, 0.0);
+    }
+    this->Pool.ParallelFor(tileCount, 1,
+      [&](std::size_t tBegin, std::size_t tEnd, int) {
         const long n = static_cast<long>(this->Stride);
         RowStreams st;
         st.phaseTable = this->PhaseTable.data();
@@ -428,6 +434,7 @@ private:
         st.endInflow = this->EndInflow.data();
         for (std::size_t t = tBegin; t < tEnd; ++t)
         {
+          double ch = 0.0, mag = 0.0;
           const int band = static_cast<int>(t % static_cast<std::size_t>(bands));
           const int chunk = static_cast<int>(t / static_cast<std::size_t>(bands));
           const int jBegin = band * bandRows, jEnd = std::min(lat.ny, jBegin + bandRows);
@@ -470,21 +477,26 @@ private:
               mag += m;
             }
           }
+          if (wantResidual)
+          {
+            this->TileChange[t] = ch;
+            this->TileMagnitude[t] = mag;
+          }
         }
-        change[worker] += ch;
-        magnitude[worker] += mag;
       });
     if (residual)
     {
       residual->change = 0.0;
       residual->magnitude = 0.0;
-      for (int w = 0; w < workers; ++w)
+      for (std::size_t t = 0; t < tileCount; ++t)
       {
-        residual->change += change[w];
-        residual->magnitude += magnitude[w];
+        residual->change += this->TileChange[t];
+        residual->magnitude += this->TileMagnitude[t];
       }
     }
   }
+
+  std::vector<double> TileChange, TileMagnitude; // the residual's partial sums, per tile
 
   ThreadPool& Pool;
   RteParams Params;

@@ -1,5 +1,8 @@
 // A small persistent thread pool for the CPU backend: ParallelFor over an index range, the
-// calling thread taking part. Deterministic partition: chunk c always covers the same indices.
+// calling thread taking part. Deterministic partition: chunk c always covers the same indices;
+// which thread runs a chunk is not fixed (chunks are handed out as threads come free), so a
+// reduction that must give the same bits every run sums per chunk and then in chunk order (the
+// residual of CpuBackend's sweep does).
 #pragma once
 
 #include <atomic>
