@@ -62,11 +62,12 @@ __global__ void __launch_bounds__(kBlock) IterateKernel(RteParams prm, const flo
                               float* __restrict__ next, const float* __restrict__ source,
                               const float* __restrict__ extinction, const float* __restrict__ albedo,
                               const float* __restrict__ anisotropy,
-                              const float* __restrict__ phaseTable, double* residual)
+                              const float* __restrict__ phaseTable, double* residual,
+                              int layerOffset)
 {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   const int j = blockIdx.y * blockDim.y + threadIdx.y;
-  const int k = prm.lat.kBegin + blockIdx.z;
+  const int k = prm.lat.kBegin + layerOffset + blockIdx.z;
   float change = 0.0f, magnitude = 0.0f;
   if (i < prm.lat.nx && j < prm.lat.ny)
   {
@@ -530,7 +531,8 @@ public:
     const int bx = std::min(kBlock, (lat.nx + 31) / 32 * 32);
     const int by = kBlock / bx;
     const dim3 block(bx, by);
-    const dim3 grid((lat.nx + bx - 1) / bx, (lat.ny + by - 1) / by, owned);
+    // grid z is one layer per block, at most 65535 per launch: more layers take several launches
+    constexpr int kMaxGridZ = 65535;
     for (int c = 0; c < count; ++c)
     {
       const bool want = residual && c == count - 1;
@@ -538,11 +540,13 @@ public:
       {
         RTE_CUDA_CHECK(cudaMemsetAsync(this->Residual.ptr, 0, 2 * sizeof(double)), "residual");
       }
-      if (owned > 0 && lat.nx > 0 && lat.ny > 0)
+      for (int z0 = 0; owned > 0 && lat.nx > 0 && lat.ny > 0 && z0 < owned; z0 += kMaxGridZ)
       {
+        const dim3 grid((lat.nx + bx - 1) / bx, (lat.ny + by - 1) / by,
+          static_cast<unsigned>(std::min(kMaxGridZ, owned - z0)));
         IterateKernel<<<grid, block>>>(this->Params, this->Cur.f(), this->Next.f(),
           this->Source.f(), this->Extinction.f(), this->Albedo.f(), this->Anisotropy.f(),
-          this->Phase.f(), want ? static_cast<double*>(this->Residual.ptr) : nullptr);
+          this->Phase.f(), want ? static_cast<double*>(this->Residual.ptr) : nullptr, z0);
         Status st = LaunchCheck("the iteration kernel");
         if (!st)
           return st;
