@@ -488,27 +488,29 @@ typedef struct
   float sx, sy, sz;
 } RteVolume;
 
-RTE_FN int rteClipSegmentToBox(RteVec3 from, RteVec3 to, RteVec3 lo, RteVec3 hi, float* t0,
-                               float* t1)
+/* The slab test (one copy, for the ray marcher and the renderer): the parameters [t0, t1] of
+ * o + t d inside the box [lo, hi], with t in [0, tMax]. 1 if that interval is not empty. */
+RTE_FN int rteSlabTest(RteVec3 o, RteVec3 d, RteVec3 lo, RteVec3 hi, float tMax, float* t0,
+                       float* t1)
 {
-  float a = 0.0f, b = 1.0f;
-  float f[3] = { from.x, from.y, from.z };
-  float dd[3] = { to.x - from.x, to.y - from.y, to.z - from.z };
+  float a = 0.0f, b = tMax;
+  float oo[3] = { o.x, o.y, o.z };
+  float dd[3] = { d.x, d.y, d.z };
   float l[3] = { lo.x, lo.y, lo.z };
   float h[3] = { hi.x, hi.y, hi.z };
   for (int c = 0; c < 3; ++c)
   {
     if (RTE_FABS(dd[c]) < 1.0e-30f)
     {
-      if (f[c] < l[c] || f[c] > h[c])
+      if (oo[c] < l[c] || oo[c] > h[c])
       {
         return 0;
       }
     }
     else
     {
-      float ta = (l[c] - f[c]) / dd[c];
-      float tb = (h[c] - f[c]) / dd[c];
+      float ta = (l[c] - oo[c]) / dd[c];
+      float tb = (h[c] - oo[c]) / dd[c];
       if (ta > tb)
       {
         float tmp = ta;
@@ -522,6 +524,14 @@ RTE_FN int rteClipSegmentToBox(RteVec3 from, RteVec3 to, RteVec3 lo, RteVec3 hi,
   *t0 = a;
   *t1 = b;
   return b > a ? 1 : 0;
+}
+
+/* The part [t0, t1] of the segment from -> to (t in [0, 1]) inside the box. */
+RTE_FN int rteClipSegmentToBox(RteVec3 from, RteVec3 to, RteVec3 lo, RteVec3 hi, float* t0,
+                               float* t1)
+{
+  return rteSlabTest(from, rteVec3(to.x - from.x, to.y - from.y, to.z - from.z), lo, hi, 1.0f,
+                     t0, t1);
 }
 
 RTE_FN void rteDomainBox(RteVolume vol, RteVec3* lo, RteVec3* hi)
@@ -840,37 +850,7 @@ RTE_FN void rteCameraRay(RteCamera cam, int px, int py, RteVec3* origin, RteVec3
 /* Ray-box intersection as ray parameters [t0, t1] (t >= 0). */
 RTE_FN int rteRayBox(RteVec3 o, RteVec3 d, RteVec3 lo, RteVec3 hi, float* t0, float* t1)
 {
-  float a = 0.0f, b = 3.0e38f;
-  float oo[3] = { o.x, o.y, o.z };
-  float dd[3] = { d.x, d.y, d.z };
-  float l[3] = { lo.x, lo.y, lo.z };
-  float h[3] = { hi.x, hi.y, hi.z };
-  for (int c = 0; c < 3; ++c)
-  {
-    if (RTE_FABS(dd[c]) < 1.0e-30f)
-    {
-      if (oo[c] < l[c] || oo[c] > h[c])
-      {
-        return 0;
-      }
-    }
-    else
-    {
-      float ta = (l[c] - oo[c]) / dd[c];
-      float tb = (h[c] - oo[c]) / dd[c];
-      if (ta > tb)
-      {
-        float tmp = ta;
-        ta = tb;
-        tb = tmp;
-      }
-      a = RTE_FMAX(a, ta);
-      b = RTE_FMIN(b, tb);
-    }
-  }
-  *t0 = a;
-  *t1 = b;
-  return b > a ? 1 : 0;
+  return rteSlabTest(o, d, lo, hi, 3.0e38f, t0, t1);
 }
 
 /* Inputs of the render kernel, all in storage coordinates of the (local) lattice. */
