@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <new>
 #include <sstream>
 
@@ -369,96 +370,139 @@ Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions
   return Status::Success();
 }
 
-static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem, const RadianceField& source,
-                       RadianceField& radiance, const IterationOptions& options,
-                       IterationReport& report, Communicator* communicator,
-                       const ProgressFunction& progress)
+namespace
 {
-  report = IterationReport();
-  const bool distributed = communicator && communicator->Size() > 1;
-  // Every check that may fail on one rank only is made before the first collective call, and
-  // all ranks agree on the outcome, so that a failure on one rank cannot leave the others
-  // waiting in a halo exchange.
-  Status st = Status::Success();
-  if (options.maxIterations < 0)
+// One FCCIteration run: RunFCCIteration's steps as named methods over the run's state
+// (validate -> session -> acceleration -> [exchange, sweep, correct, reduce, record]* -> result).
+// Every check that may fail on one rank only is made before the first collective call, and all
+// ranks agree on the outcome, so that a failure on one rank cannot leave the others waiting in
+// a halo exchange.
+class IterationRun
+{
+public:
+  IterationRun(Backend& backend, const Problem& problem, const RadianceField& source,
+               RadianceField& radiance, const IterationOptions& options, IterationReport& report,
+               Communicator* communicator, const ProgressFunction& progress)
+    : B(backend)
+    , P(problem)
+    , Source(source)
+    , Radiance(radiance)
+    , O(options)
+    , Report(report)
+    , Comm(communicator)
+    , Progress(progress)
+    , Distributed(communicator && communicator->Size() > 1)
+    , Lat(problem.lattice)
   {
-    st = Status::Error(ErrorCode::InvalidProperty,
-      "NumberOfIterations is " + std::to_string(options.maxIterations) + ": it must be >= 0");
   }
-  else if (!(options.tolerance >= 0.0) || !std::isfinite(options.tolerance))
+
+  Status Execute()
   {
-    std::ostringstream s;
-    s << "Tolerance is " << options.tolerance << ": it must be finite and >= 0";
-    st = Status::Error(ErrorCode::InvalidProperty, s.str());
-  }
-  else if (options.haloExchangePeriod < 1)
-  {
-    st = Status::Error(ErrorCode::InvalidProperty,
-      "HaloExchangePeriod is " + std::to_string(options.haloExchangePeriod) +
-        ": it must be >= 1");
-  }
-  else if (!(options.timeLimit >= 0.0) || !std::isfinite(options.timeLimit))
-  {
-    std::ostringstream s;
-    s << "TimeLimit is " << options.timeLimit << " s: it must be finite and >= 0 (0: no limit)";
-    st = Status::Error(ErrorCode::InvalidProperty, s.str());
-  }
-  else if (options.residualInterval < 1)
-  {
-    st = Status::Error(ErrorCode::InvalidProperty,
-      "ResidualInterval is " + std::to_string(options.residualInterval) + ": it must be >= 1");
-  }
-  if (st)
-  {
-    const MemoryEstimate need = EstimateMemory(
-      problem.StoredPoints(), problem.grid.PointCount(), static_cast<int>(problem.lights.size()));
-    st = CheckMemory(backend, "FCCIteration", need.iteration);
-  }
-  const Clock::time_point t0 = Clock::now();
-  std::unique_ptr<IterationSession> session;
-  // RTE_FAULT_INJECTION (rte/FaultInjection.h): one rank's session fails on purpose
-  FaultInjection fault;
-  if (st)
-  {
-    st = FaultInjectionFromEnvironment(fault);
-  }
-  if (st)
-  {
-    st = backend.CreateIteration(problem, source, radiance, options.quadrature, session);
-  }
-  if (st)
-  {
-    session = InjectFault(std::move(session), fault, distributed ? communicator->Rank() : 0);
-  }
-  if (distributed && !communicator->AllAgree(st.Ok()) && st)
-  {
-    return Status::Error(ErrorCode::CommunicationError,
-      "FCCIteration failed on another rank (see that rank's message)");
-  }
-  if (!st)
-  {
+    this->Report = IterationReport();
+    Status st = this->Validate();
+    this->T0 = Clock::now();
+    if (st)
+      st = this->CreateSession();
+    if (this->Distributed && !this->Comm->AllAgree(st.Ok()) && st)
+    {
+      return Status::Error(ErrorCode::CommunicationError,
+        "FCCIteration failed on another rank (see that rank's message)");
+    }
+    if (!st)
+      return st;
+    if (this->O.acceleration != IterationAcceleration::Off && this->O.maxIterations > 0)
+    {
+      st = this->SetUpAcceleration();
+      if (!st)
+        return st;
+    }
+    this->SourceNonNegative = this->SourceHasNoNegative();
+    if (this->Distributed && !this->Exchange(st))
+      return st;
+    st = this->Loop(st);
+    if (this->Stopped)
+      return st;
+    if (this->Distributed)
+    {
+      // the ghost layers of the result are the neighbours' final values (a failure here is this
+      // rank's alone: the caller agrees over the ranks, as after every stage)
+      if (!this->Exchange(st) || !st)
+        return st;
+    }
+    st = this->Session->Download(this->Radiance);
+    this->Report.seconds = Since(this->T0);
     return st;
   }
-  const RteLattice& lat = problem.lattice;
+
+private:
+  // ---------------------------------------------------------------- set-up
+  Status Validate() const
+  {
+    const IterationOptions& o = this->O;
+    if (o.maxIterations < 0)
+    {
+      return Status::Error(ErrorCode::InvalidProperty,
+        "NumberOfIterations is " + std::to_string(o.maxIterations) + ": it must be >= 0");
+    }
+    if (!(o.tolerance >= 0.0) || !std::isfinite(o.tolerance))
+    {
+      std::ostringstream s;
+      s << "Tolerance is " << o.tolerance << ": it must be finite and >= 0";
+      return Status::Error(ErrorCode::InvalidProperty, s.str());
+    }
+    if (o.haloExchangePeriod < 1)
+    {
+      return Status::Error(ErrorCode::InvalidProperty,
+        "HaloExchangePeriod is " + std::to_string(o.haloExchangePeriod) + ": it must be >= 1");
+    }
+    if (!(o.timeLimit >= 0.0) || !std::isfinite(o.timeLimit))
+    {
+      std::ostringstream s;
+      s << "TimeLimit is " << o.timeLimit << " s: it must be finite and >= 0 (0: no limit)";
+      return Status::Error(ErrorCode::InvalidProperty, s.str());
+    }
+    if (o.residualInterval < 1)
+    {
+      return Status::Error(ErrorCode::InvalidProperty,
+        "ResidualInterval is " + std::to_string(o.residualInterval) + ": it must be >= 1");
+    }
+    const MemoryEstimate need = EstimateMemory(
+      this->P.StoredPoints(), this->P.grid.PointCount(), static_cast<int>(this->P.lights.size()));
+    return CheckMemory(this->B, "FCCIteration", need.iteration);
+  }
+
+  // the backend's session, behind RTE_FAULT_INJECTION's decorator (rte/FaultInjection.h)
+  Status CreateSession()
+  {
+    FaultInjection fault;
+    Status st = FaultInjectionFromEnvironment(fault);
+    if (st)
+      st = this->B.CreateIteration(this->P, this->Source, this->Radiance, this->O.quadrature, this->Session);
+    if (st)
+      this->Session = InjectFault(std::move(this->Session), fault, this->Distributed ? this->Comm->Rank() : 0);
+    return st;
+  }
+
   // The synthetic acceleration: the same decision on every rank, and every rank builds the
   // operator of the whole grid (gathered) and repeats the solve, as the diffusion guess does.
-  std::unique_ptr<SyntheticAcceleration> accel;
-  SyntheticDevice* synthetic = nullptr; // the session's device-side solve, when it is used
-  if (options.acceleration != IterationAcceleration::Off && options.maxIterations > 0)
+  Status SetUpAcceleration()
   {
+    IterationReport& report = this->Report;
+    const IterationOptions& options = this->O;
     const Clock::time_point ta = Clock::now();
+    Status st = Status::Success();
     // on one rank, a GPU backend solves the correction in its own memory (SyntheticSolver);
     // distributed, the correction is solved on the host of every rank from the gathered change
-    const bool deviceSide = !distributed && backend.Kind() != BackendKind::CPU &&
-      session->SyntheticSolver() != nullptr;
+    const bool deviceSide = !this->Distributed && this->B.Kind() != BackendKind::CPU &&
+      this->Session->SyntheticSolver() != nullptr;
     bool want = options.acceleration == IterationAcceleration::Synthetic ||
-      backend.Kind() == BackendKind::CPU || deviceSide;
-    if (distributed)
-      want = communicator->AllAgree(want);
+      this->B.Kind() == BackendKind::CPU || deviceSide;
+    if (this->Distributed)
+      want = this->Comm->AllAgree(want);
     if (!want)
     {
-      report.accelerationNote = "Auto: off on " + backend.Description() +
-        (distributed ? " slabs" : "") +
+      report.accelerationNote = "Auto: off on " + this->B.Description() +
+        (this->Distributed ? " slabs" : "") +
         " (the correction is solved on the host and reads the scalar moment back and writes the"
         " correction every sweep, layer by layer; choose Acceleration = Diffusion synthetic to"
         " force it)";
@@ -466,10 +510,10 @@ static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem,
     else
     {
       Problem gathered;
-      const Problem* whole = &problem;
-      if (distributed)
+      const Problem* whole = &this->P;
+      if (this->Distributed)
       {
-        st = GatherWholeProblem(problem, *communicator, nullptr, gathered, nullptr);
+        st = GatherWholeProblem(this->P, *this->Comm, nullptr, gathered, nullptr);
         whole = &gathered;
       }
       // the operator, its multigrid and the solve's vectors live on the host: about
@@ -488,38 +532,50 @@ static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem,
         else
           st = mem;
       }
-      if (distributed)
-        fits = communicator->AllAgree(fits);
+      if (this->Distributed)
+        fits = this->Comm->AllAgree(fits);
       if (!fits && report.accelerationNote.empty())
         report.accelerationNote = "Auto: off, another rank lacks the host memory for the synthetic acceleration";
       if (st && fits)
-        st = SyntheticAcceleration::Create(*whole, options.quadrature, 0, accel);
-      if (distributed && !communicator->AllAgree(st.Ok()) && st)
+        st = SyntheticAcceleration::Create(*whole, options.quadrature, 0, this->Accel);
+      if (this->Distributed && !this->Comm->AllAgree(st.Ok()) && st)
         st = Status::Error(ErrorCode::CommunicationError,
           "the synthetic acceleration failed on another rank (see that rank's message)");
       if (!st)
         return st;
     }
-    if (accel)
+    this->ChooseAuto();
+    this->UseDeviceSolve(deviceSide);
+    report.accelerationSeconds += Since(ta);
+    return Status::Success();
+  }
+
+  // What Auto keeps of the operator built, and the note that says why
+  void ChooseAuto()
+  {
+    IterationReport& report = this->Report;
+    const IterationOptions& options = this->O;
+    if (this->Accel)
     {
-      report.acceleratedFraction = accel->ActiveFraction();
+      SyntheticAcceleration& accel = *this->Accel;
+      report.acceleratedFraction = accel.ActiveFraction();
       std::ostringstream note;
       note.precision(3);
-      note << 100.0 * accel->ActiveFraction() << " % of the medium's points are thick and scattering"
+      note << 100.0 * accel.ActiveFraction() << " % of the medium's points are thick and scattering"
            << " enough for the correction (opacity x albedo x (1 - g) >= " << kSyntheticMinScatteringOpacity
            << ", |g| <= " << kSyntheticMaxAnisotropy << " or forward scattering with opacity x (1 - albedo) >= "
-           << kSyntheticMinAbsorptionForward << "), " << 100.0 * accel->SlowFraction() << " % also slow for plain sweeps (opacity x (1 - albedo) <= "
+           << kSyntheticMinAbsorptionForward << "), " << 100.0 * accel.SlowFraction() << " % also slow for plain sweeps (opacity x (1 - albedo) <= "
            << kSyntheticMaxAbsorptionOpacity << ")";
       if (options.acceleration == IterationAcceleration::Auto &&
-          accel->SlowFraction() < kSyntheticMinActiveFraction)
+          accel.SlowFraction() < kSyntheticMinActiveFraction)
       {
         report.accelerationNote = "Auto: off, " + note.str();
-        accel.reset();
+        this->Accel.reset();
       }
-      else if (accel->ActivePoints() == 0)
+      else if (accel.ActivePoints() == 0)
       {
         report.accelerationNote = "no point gets the correction: " + note.str();
-        accel.reset();
+        this->Accel.reset();
       }
       else
       {
@@ -527,130 +583,142 @@ static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem,
         report.accelerationNote = (options.acceleration == IterationAcceleration::Auto ? "Auto: on, " : "") + note.str();
       }
     }
-    // the device-side solve: the operator uploaded next to the radiance
-    if (accel && deviceSide)
+  }
+
+  // The device-side solve: the operator uploaded next to the radiance (one-rank GPU backends);
+  // when it cannot be set up, Auto turns the acceleration off and Diffusion synthetic solves on
+  // the host
+  void UseDeviceSolve(bool deviceSide)
+  {
+    IterationReport& report = this->Report;
+    const IterationOptions& options = this->O;
+    if (this->Accel && deviceSide)
     {
       const SyntheticOperator* op = nullptr;
-      Status sd = accel->DeviceOperator(op);
+      Status sd = this->Accel->DeviceOperator(op);
       if (sd)
-        sd = CheckMemory(backend, "the synthetic acceleration (Acceleration)", op->DeviceBytes());
+        sd = CheckMemory(this->B, "the synthetic acceleration (Acceleration)", op->DeviceBytes());
       if (sd)
-        sd = session->SyntheticSolver()->Upload(*op);
+        sd = this->Session->SyntheticSolver()->Upload(*op);
       if (sd)
       {
-        synthetic = session->SyntheticSolver();
+        this->Synthetic = this->Session->SyntheticSolver();
         report.accelerationNote += "; solved on the device";
       }
       else if (options.acceleration == IterationAcceleration::Auto)
       {
         report.acceleration = IterationAcceleration::Off;
         report.accelerationNote = "Auto: off, the device-side correction could not be set up: " + sd.message;
-        accel.reset();
+        this->Accel.reset();
       }
       else
         report.accelerationNote += "; solved on the host (the device-side solve could not be set up: " +
           sd.message + ")";
     }
-    else if (accel)
+    else if (this->Accel)
       report.accelerationNote += "; solved on the host";
-    report.accelerationSeconds += Since(ta);
   }
+
   // the correction cuts at 0 unless the source has negative values (the bootstrap's; see
   // rte::CorrectedRadiance): the same choice on every rank
-  bool sourceNonNegative = true;
-  if (accel)
+  bool SourceHasNoNegative()
   {
-    for (float v : source.data)
+    if (!this->Accel)
+      return true;
+    bool nonNegative = true;
+    for (float v : this->Source.data)
       if (v < 0.0f)
       {
-        sourceNonNegative = false;
+        nonNegative = false;
         break;
       }
-    if (distributed)
-      sourceNonNegative = communicator->AllAgree(sourceNonNegative);
+    if (this->Distributed)
+      nonNegative = this->Comm->AllAgree(nonNegative);
+    return nonNegative;
   }
-  std::vector<float> meanBefore, meanAfter, correctionStored, correctionGlobal;
-  std::vector<double> meanChange;
-  bool haveMeanBefore = false;
-  // One correction after sweep `it`: r = the sweep's mean change on the owned points, gathered
-  // over the ranks (with every rank's failure flag), c = A^-1 r - r added to every direction.
-  auto accelerate = [&](bool failedHere) -> Status {
+
+  // ---------------------------------------------------------------- the steps of an iteration
+  // One correction after a sweep: r = the sweep's mean change on the owned points, gathered over
+  // the ranks (with every rank's failure flag), c = A^-1 r - r added to every direction.
+  Status Accelerate(bool failedHere)
+  {
+    IterationReport& report = this->Report;
     const Clock::time_point ta = Clock::now();
-    if (synthetic)
+    if (this->Synthetic)
     {
       // one rank: the mean change, the solve and the correction stay on the device
       if (failedHere)
         return Status::Error(ErrorCode::BackendError, "a sweep failed");
       int cg = 0;
-      const Status s = accel->CorrectOn(*synthetic, sourceNonNegative, &cg);
-      haveMeanBefore = true;
+      const Status s = this->Accel->CorrectOn(*this->Synthetic, this->SourceNonNegative, &cg);
+      this->HaveMeanBefore = true;
       ++report.accelerationSolves;
       report.accelerationCgIterations += cg;
       report.accelerationSeconds += Since(ta);
       return s;
     }
-    const std::size_t layer = problem.LayerPoints();
-    const std::size_t all = accel->Points();
+    const std::size_t layer = this->P.LayerPoints();
+    const std::size_t all = this->Accel->Points();
     Status s = failedHere ? Status::Error(ErrorCode::BackendError, "a sweep failed") : Status::Success();
     if (s)
-      s = session->MeanRadiance(meanAfter);
-    meanChange.assign(all + 1, 0.0);
+      s = this->Session->MeanRadiance(this->MeanAfter);
+    this->MeanChange.assign(all + 1, 0.0);
     if (s)
-      for (int k = lat.kBegin; k < lat.kEnd; ++k)
+      for (int k = this->Lat.kBegin; k < this->Lat.kEnd; ++k)
         for (std::size_t q = 0; q < layer; ++q)
         {
           const std::size_t p = static_cast<std::size_t>(k) * layer + q;
-          meanChange[static_cast<std::size_t>(k + lat.kGlobal) * layer + q] =
-            static_cast<double>(meanAfter[p]) - meanBefore[p];
+          this->MeanChange[static_cast<std::size_t>(k + this->Lat.kGlobal) * layer + q] =
+            static_cast<double>(this->MeanAfter[p]) - this->MeanBefore[p];
         }
-    meanChange[all] = s ? 0.0 : 1.0;
-    if (distributed)
+    this->MeanChange[all] = s ? 0.0 : 1.0;
+    if (this->Distributed)
     {
       const Clock::time_point tc = Clock::now();
-      if (!communicator->AllReduceSum(meanChange.data(), static_cast<int>(meanChange.size())))
+      if (!this->Comm->AllReduceSum(this->MeanChange.data(), static_cast<int>(this->MeanChange.size())))
         return Status::Error(ErrorCode::CommunicationError, "the acceleration's gather failed");
       report.communicationSeconds += Since(tc);
     }
-    if (meanChange[all] > 0.0)
+    if (this->MeanChange[all] > 0.0)
       return s ? Status::Error(ErrorCode::CommunicationError,
                    "FCCIteration failed on another rank (see that rank's message)")
                : s;
-    meanChange.resize(all);
+    this->MeanChange.resize(all);
     int cg = 0;
-    s = accel->Correct(meanChange, correctionGlobal, &cg);
+    s = this->Accel->Correct(this->MeanChange, this->CorrectionGlobal, &cg);
     if (!s)
       return s; // the same outcome on every rank: the same data
-    correctionStored.assign(problem.StoredPoints(), 0.0f);
-    for (int k = 0; k < lat.nz; ++k)
+    this->CorrectionStored.assign(this->P.StoredPoints(), 0.0f);
+    for (int k = 0; k < this->Lat.nz; ++k)
       for (std::size_t q = 0; q < layer; ++q)
-        correctionStored[static_cast<std::size_t>(k) * layer + q] =
-          correctionGlobal[static_cast<std::size_t>(k + lat.kGlobal) * layer + q];
-    s = session->AddIsotropic(correctionStored, sourceNonNegative);
+        this->CorrectionStored[static_cast<std::size_t>(k) * layer + q] =
+          this->CorrectionGlobal[static_cast<std::size_t>(k + this->Lat.kGlobal) * layer + q];
+    s = this->Session->AddIsotropic(this->CorrectionStored, this->SourceNonNegative);
     // the mean the next sweep starts from, when it is the next one accelerated
-    meanBefore.swap(meanAfter);
-    for (std::size_t p = 0; p < meanBefore.size(); ++p)
-      meanBefore[p] += correctionStored[p];
-    haveMeanBefore = true;
+    this->MeanBefore.swap(this->MeanAfter);
+    for (std::size_t p = 0; p < this->MeanBefore.size(); ++p)
+      this->MeanBefore[p] += this->CorrectionStored[p];
+    this->HaveMeanBefore = true;
     ++report.accelerationSolves;
     report.accelerationCgIterations += cg;
     report.accelerationSeconds += Since(ta);
     return s;
-  };
+  }
 
-  const bool hasLower = lat.kBegin > 0;
-  const bool hasUpper = lat.kEnd < lat.nz;
-  const bool owns = lat.kEnd > lat.kBegin;
-  std::vector<float> toLower, toUpper, fromLower, fromUpper;
-  const std::size_t haloValues = problem.LayerPoints() * RTE_NUM_DIRS;
   // One halo exchange. A rank whose session has failed (`st` already failed, or a ReadLayer /
   // WriteLayer here) still takes part, sending zeros of the right size, so that no neighbour
-  // waits for it; the failure reaches every rank through the next residual reduction, and
-  // only a failed exchange itself (the communicator's) returns at once.
-  auto exchange = [&](Status& st) -> bool {
+  // waits for it; the failure reaches every rank through the next residual reduction, and only
+  // a failed exchange itself (the communicator's) returns false at once.
+  bool Exchange(Status& st)
+  {
     const Clock::time_point tc = Clock::now();
+    const bool hasLower = this->Lat.kBegin > 0;
+    const bool hasUpper = this->Lat.kEnd < this->Lat.nz;
+    const bool owns = this->Lat.kEnd > this->Lat.kBegin;
+    const std::size_t haloValues = this->P.LayerPoints() * RTE_NUM_DIRS;
     auto read = [&](int layer, std::vector<float>& out) {
       if (st)
-        st = session->ReadLayer(layer, out);
+        st = this->Session->ReadLayer(layer, out);
       if (!st || out.size() != haloValues)
       {
         if (st)
@@ -660,192 +728,221 @@ static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem,
       }
     };
     if (owns && hasLower)
-      read(lat.kBegin, toLower);
+      read(this->Lat.kBegin, this->ToLower);
     if (owns && hasUpper)
-      read(lat.kEnd - 1, toUpper);
-    if (!communicator->ExchangeLayers(toLower, toUpper, fromLower, fromUpper, owns && hasLower,
-          owns && hasUpper))
+      read(this->Lat.kEnd - 1, this->ToUpper);
+    if (!this->Comm->ExchangeLayers(this->ToLower, this->ToUpper, this->FromLower, this->FromUpper,
+          owns && hasLower, owns && hasUpper))
     {
       st = Status::Error(ErrorCode::CommunicationError, "the halo exchange failed");
       return false;
     }
     if (st && owns && hasLower)
-      st = session->WriteLayer(lat.kBegin - 1, fromLower);
+      st = this->Session->WriteLayer(this->Lat.kBegin - 1, this->FromLower);
     if (st && owns && hasUpper)
-      st = session->WriteLayer(lat.kEnd, fromUpper);
-    report.communicationSeconds += Since(tc);
+      st = this->Session->WriteLayer(this->Lat.kEnd, this->FromUpper);
+    this->Report.communicationSeconds += Since(tc);
     return true;
-  };
-
-  if (distributed && !exchange(st))
-  {
-    return st;
   }
-  double lastRho = -1.0; // the contraction rate seen at the previous residual
-  for (int it = 1; it <= options.maxIterations; ++it)
+
+  // The contraction rate and the iteration-error estimate of a new residual record: plain sweeps
+  // from the previous residual; accelerated ones over the last 3 residuals (their per-sweep
+  // ratio oscillates, e.g. 0.55 0.46 0.69 at albedo 0.99 on 40^3, while its 3-sweep mean holds
+  // within a few %).
+  void EstimateError(ConvergenceRecord& rec)
   {
-    ConvergenceRecord rec;
-    rec.iteration = it;
-    if (distributed && it > 1 && (it - 1) % options.haloExchangePeriod == 0)
+    const std::vector<ConvergenceRecord>& history = this->Report.history;
+    const std::size_t window = rec.accelerated ? 3 : 1;
+    const double settled = rec.accelerated ? 0.05 : 0.01;
+    if (history.size() < window)
+      return;
+    const ConvergenceRecord& prev = history[history.size() - window];
+    const int gap = rec.iteration - prev.iteration;
+    if (prev.change > 0.0 && rec.change > 0.0 && gap > 0)
     {
-      if (!exchange(st))
+      const double rho = std::pow(rec.change / prev.change, 1.0 / gap);
+      // only once the rate has settled (within 1% of the previous one, 5% accelerated): before
+      // that the iteration is still carrying light across the grid and the rate says nothing
+      if (rho < 1.0 && this->LastRho > 0.0 && std::fabs(rho - this->LastRho) <= settled * rho)
+        rec.iterationError = rec.residual * rho / (1.0 - rho);
+      this->LastRho = rho;
+    }
+  }
+
+  // The safeguard (Acceleration.h, kSyntheticDivergenceGrowth): the pair sums of the accelerated
+  // changes growing at two consecutive residuals turn the correction off; from the global sums,
+  // so every rank decides alike.
+  void Safeguard(int it)
+  {
+    IterationReport& report = this->Report;
+    const std::size_t m = report.history.size();
+    auto pair = [&](std::size_t i) { return report.history[i].change + report.history[i - 1].change; };
+    bool growing = m >= 6;
+    for (std::size_t i = m - 1; growing && i + 2 >= m; --i)
+      growing = report.history[i].accelerated && report.history[i - 3].accelerated &&
+        pair(i) > kSyntheticDivergenceGrowth * pair(i - 2);
+    if (growing)
+    {
+      this->Accel.reset();
+      this->Synthetic = nullptr;
+      report.accelerationTurnedOffAt = it;
+      report.accelerationNote += "; turned off at iteration " + std::to_string(it) +
+        ": the corrected iteration's change grew (unstable on this medium); plain sweeps go on";
+    }
+  }
+
+  // ---------------------------------------------------------------- the loop
+  // Sweeps until a stop; `Stopped` is set when the run ends with an error or an abort (no
+  // download then), and `st` carries a failure of this rank that the others learn of at the
+  // next reduction.
+  Status Loop(Status st)
+  {
+    IterationReport& report = this->Report;
+    const IterationOptions& options = this->O;
+    for (int it = 1; it <= options.maxIterations; ++it)
+    {
+      ConvergenceRecord rec;
+      rec.iteration = it;
+      if (this->Distributed && it > 1 && (it - 1) % options.haloExchangePeriod == 0)
       {
-        return st;
+        if (!this->Exchange(st))
+          return this->Stop(st);
+        rec.exchanged = true;
       }
-      rec.exchanged = true;
-    }
-    // Distributed, the residual (a global reduction, a synchronisation of every rank) is taken
-    // only at the iterations that exchange halos anyway, so that K > 1 saves communication.
-    const int interval = distributed ? std::max(options.residualInterval, options.haloExchangePeriod)
-                                     : options.residualInterval;
-    const bool wantResidual = (it % interval == 0) || it == options.maxIterations;
-    ResidualNorms norms;
-    // accelerated: every sweep on one rank, the last sweep before each halo exchange on slabs
-    // (and only while the residual is above the float precision floor of the correction,
-    // kSyntheticResidualFloor: below it plain sweeps go on)
-    const bool accelerateHere = accel && (!distributed || it % options.haloExchangePeriod == 0) &&
-      (report.history.empty() || report.history.back().residual > kSyntheticResidualFloor);
-    if (st && accelerateHere && !haveMeanBefore)
-    {
-      const Clock::time_point ta = Clock::now();
-      st = synthetic ? synthetic->Snapshot() : session->MeanRadiance(meanBefore);
-      report.accelerationSeconds += Since(ta);
-    }
-    if (st)
-      st = session->Iterate(1, wantResidual ? &norms : nullptr);
-    haveMeanBefore = false;
-    if (accelerateHere)
-    {
-      const Status sa = accelerate(!st.Ok());
-      if (!sa)
+      // Distributed, the residual (a global reduction, a synchronisation of every rank) is taken
+      // only at the iterations that exchange halos anyway, so that K > 1 saves communication.
+      const int interval = this->Distributed ? std::max(options.residualInterval, options.haloExchangePeriod)
+                                             : options.residualInterval;
+      const bool wantResidual = (it % interval == 0) || it == options.maxIterations;
+      ResidualNorms norms;
+      // accelerated: every sweep on one rank, the last sweep before each halo exchange on slabs
+      // (and only while the residual is above the float precision floor of the correction,
+      // kSyntheticResidualFloor: below it plain sweeps go on)
+      const bool accelerateHere = this->Accel && (!this->Distributed || it % options.haloExchangePeriod == 0) &&
+        (report.history.empty() || report.history.back().residual > kSyntheticResidualFloor);
+      if (st && accelerateHere && !this->HaveMeanBefore)
       {
-        report.reason = StopReason::Failed;
-        return st ? sa : st; // every rank leaves here; a rank whose sweep failed says why
+        const Clock::time_point ta = Clock::now();
+        st = this->Synthetic ? this->Synthetic->Snapshot() : this->Session->MeanRadiance(this->MeanBefore);
+        report.accelerationSeconds += Since(ta);
       }
-      rec.accelerated = true;
-    }
-    // A failed sweep or exchange is carried to the next residual reduction (at most
-    // max(ResidualInterval, HaloExchangePeriod) - 1 sweeps later; until then the other ranks
-    // sweep on and this one only takes part in the exchanges).
-    const bool failedHere = !st.Ok();
-    bool abortHere = false;
-    const bool outOfTime = options.timeLimit > 0.0 && Since(t0) >= options.timeLimit;
-    report.iterations = it;
-    if (!failedHere && progress && !progress(static_cast<double>(it) / options.maxIterations))
-    {
-      abortHere = true;
-    }
-    if (wantResidual)
-    {
-      // One reduction carries the residual norms, the abort flag and the failure flag, so that
-      // every rank stops at the same iteration.
+      if (st)
+        st = this->Session->Iterate(1, wantResidual ? &norms : nullptr);
+      this->HaveMeanBefore = false;
+      if (accelerateHere)
+      {
+        const Status sa = this->Accelerate(!st.Ok());
+        if (!sa)
+        {
+          report.reason = StopReason::Failed;
+          return this->Stop(st ? sa : st); // every rank leaves here; a rank whose sweep failed says why
+        }
+        rec.accelerated = true;
+      }
+      // A failed sweep or exchange is carried to the next residual reduction (at most
+      // max(ResidualInterval, HaloExchangePeriod) - 1 sweeps later; until then the other ranks
+      // sweep on and this one only takes part in the exchanges).
+      const bool failedHere = !st.Ok();
+      const bool outOfTime = options.timeLimit > 0.0 && Since(this->T0) >= options.timeLimit;
+      report.iterations = it;
+      const bool abortHere = !failedHere && this->Progress &&
+        !this->Progress(static_cast<double>(it) / options.maxIterations);
+      if (!wantResidual)
+        continue;
+      // One reduction carries the residual norms, the abort flag, the failure flag and the time
+      // flag, so that every rank stops at the same iteration.
       double sums[5] = { norms.change, norms.magnitude, abortHere ? 1.0 : 0.0, failedHere ? 1.0 : 0.0,
         outOfTime ? 1.0 : 0.0 };
-      if (distributed)
+      if (this->Distributed)
       {
         const Clock::time_point tc = Clock::now();
-        if (!communicator->AllReduceSum(sums, 5))
-        {
-          return Status::Error(ErrorCode::CommunicationError, "the residual reduction failed");
-        }
+        if (!this->Comm->AllReduceSum(sums, 5))
+          return this->Stop(Status::Error(ErrorCode::CommunicationError, "the residual reduction failed"));
         report.communicationSeconds += Since(tc);
       }
       if (sums[3] > 0.0)
       {
         report.reason = StopReason::Failed;
-        report.seconds = Since(t0);
+        report.seconds = Since(this->T0);
         if (!st)
-        {
-          return st;
-        }
-        return Status::Error(ErrorCode::CommunicationError, "FCCIteration failed on another rank at "
-            "iteration " + std::to_string(it) + " (see that rank's message)");
+          return this->Stop(st);
+        return this->Stop(Status::Error(ErrorCode::CommunicationError, "FCCIteration failed on another rank at "
+            "iteration " + std::to_string(it) + " (see that rank's message)"));
       }
       if (sums[2] > 0.0)
       {
         report.reason = StopReason::Aborted;
-        report.seconds = Since(t0);
-        return Status::Error(ErrorCode::Aborted, "FCCIteration aborted at iteration " +
-            std::to_string(it));
+        report.seconds = Since(this->T0);
+        return this->Stop(Status::Error(ErrorCode::Aborted, "FCCIteration aborted at iteration " +
+            std::to_string(it)));
       }
-      if (wantResidual)
+      rec.change = sums[0];
+      rec.mediaFluenceSum = RTE_DIR_WEIGHT * sums[1];
+      rec.residual = sums[1] > 0.0 ? sums[0] / sums[1] : 0.0;
+      rec.seconds = Since(this->T0);
+      this->EstimateError(rec);
+      report.history.push_back(rec);
+      report.residual = rec.residual;
+      if (this->Accel && rec.accelerated)
+        this->Safeguard(it);
+      if (sums[1] == 0.0)
       {
-        rec.change = sums[0];
-        rec.mediaFluenceSum = RTE_DIR_WEIGHT * sums[1];
-        rec.residual = sums[1] > 0.0 ? sums[0] / sums[1] : 0.0;
-        rec.seconds = Since(t0);
-        // The contraction rate: plain sweeps from the previous residual; accelerated ones over
-        // the last 3 residuals (their per-sweep ratio oscillates, e.g. 0.55 0.46 0.69 at albedo
-        // 0.99 on 40^3, while its 3-sweep mean holds within a few %).
-        const std::size_t window = rec.accelerated ? 3 : 1;
-        const double settled = rec.accelerated ? 0.05 : 0.01;
-        if (report.history.size() >= window)
-        {
-          const ConvergenceRecord& prev = report.history[report.history.size() - window];
-          const int gap = rec.iteration - prev.iteration;
-          if (prev.change > 0.0 && rec.change > 0.0 && gap > 0)
-          {
-            const double rho = std::pow(rec.change / prev.change, 1.0 / gap);
-            // only once the rate has settled (within 1% of the previous one, 5% accelerated):
-            // before that the iteration is still carrying light across the grid and the rate
-            // says nothing
-            if (rho < 1.0 && lastRho > 0.0 && std::fabs(rho - lastRho) <= settled * rho)
-              rec.iterationError = rec.residual * rho / (1.0 - rho);
-            lastRho = rho;
-          }
-        }
-        report.history.push_back(rec);
-        report.residual = rec.residual;
-        // the safeguard (Acceleration.h, kSyntheticDivergenceGrowth): the pair sums of the
-        // accelerated changes growing at two consecutive residuals turn the correction off;
-        // from the global sums, so every rank decides alike
-        if (accel && rec.accelerated)
-        {
-          const std::size_t m = report.history.size();
-          auto pair = [&](std::size_t i) { return report.history[i].change + report.history[i - 1].change; };
-          bool growing = m >= 6;
-          for (std::size_t i = m - 1; growing && i + 2 >= m; --i)
-            growing = report.history[i].accelerated && report.history[i - 3].accelerated &&
-              pair(i) > kSyntheticDivergenceGrowth * pair(i - 2);
-          if (growing)
-          {
-            accel.reset();
-            synthetic = nullptr;
-            report.accelerationTurnedOffAt = it;
-            report.accelerationNote += "; turned off at iteration " + std::to_string(it) +
-              ": the corrected iteration's change grew (unstable on this medium); plain sweeps go on";
-          }
-        }
-        if (sums[1] == 0.0)
-        {
-          report.reason = StopReason::ZeroSolution;
-          break;
-        }
-        if (options.tolerance > 0.0 && rec.residual <= options.tolerance)
-        {
-          report.reason = StopReason::Converged;
-          break;
-        }
-        if (sums[4] > 0.0)
-        {
-          report.reason = StopReason::TimeLimit;
-          break;
-        }
+        report.reason = StopReason::ZeroSolution;
+        break;
+      }
+      if (options.tolerance > 0.0 && rec.residual <= options.tolerance)
+      {
+        report.reason = StopReason::Converged;
+        break;
+      }
+      if (sums[4] > 0.0)
+      {
+        report.reason = StopReason::TimeLimit;
+        break;
       }
     }
+    return st;
   }
-  if (distributed)
+
+  Status Stop(const Status& st)
   {
-    // the ghost layers of the result are the neighbours' final values (a failure here is this
-    // rank's alone: the caller agrees over the ranks, as after every stage)
-    if (!exchange(st) || !st)
-    {
-      return st;
-    }
+    this->Stopped = true;
+    return st;
   }
-  st = session->Download(radiance);
-  report.seconds = Since(t0);
-  return st;
+
+  Backend& B;
+  const Problem& P;
+  const RadianceField& Source;
+  RadianceField& Radiance;
+  const IterationOptions& O;
+  IterationReport& Report;
+  Communicator* Comm;
+  const ProgressFunction& Progress;
+  const bool Distributed;
+  const RteLattice& Lat;
+  Clock::time_point T0;
+  std::unique_ptr<IterationSession> Session;
+  bool Stopped = false;
+  // the synthetic acceleration
+  std::unique_ptr<SyntheticAcceleration> Accel;
+  SyntheticDevice* Synthetic = nullptr; // the session's device-side solve, when it is used
+  bool SourceNonNegative = true;
+  bool HaveMeanBefore = false;
+  std::vector<float> MeanBefore, MeanAfter, CorrectionStored, CorrectionGlobal;
+  std::vector<double> MeanChange;
+  double LastRho = -1.0; // the contraction rate seen at the previous residual
+  // halo buffers
+  std::vector<float> ToLower, ToUpper, FromLower, FromUpper;
+};
+} // namespace
+
+static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem, const RadianceField& source,
+                       RadianceField& radiance, const IterationOptions& options,
+                       IterationReport& report, Communicator* communicator,
+                       const ProgressFunction& progress)
+{
+  IterationRun run(backend, problem, source, radiance, options, report, communicator, progress);
+  return run.Execute();
 }
 
 std::vector<float> MediaFluence(const Problem& problem, const RadianceField& radiance)
