@@ -3,7 +3,7 @@
 # ParaView), run the GPU tests, the acceleration benchmark on CUDA (the correction solved on the
 # device) and on the CPU backend (all cores) in the same run, and rte_bench (the bare sweep
 # against the sweeps inside RunFCCIteration).
-#   bash Kernels/bench/run_device_accel.sh build|tests|cuda|cpu|bench|all [scenes]
+#   bash Kernels/bench/run_device_accel.sh build|tests|cuda|cpu|bench|all|lean [scenes]
 # Results land in $OUT (or ./device-out), at most 7 files; the build goes to build-device/ (kept
 # between calls while the machine stays warm). Each step is bounded by `timeout` so that a slow
 # step cannot take the others' results with it.
@@ -45,9 +45,18 @@ case "$STEP" in
   all)
     # one call of at most 600 s on a fresh machine: each step bounded (seconds)
     bash "$0" build || exit 1
-    T_TESTS=120 bash "$0" tests
-    T_ACCEL=90 bash "$0" cuda a050,a090,a099,a100,cloud
-    T_ACCEL=130 bash "$0" cpu a050,a090,a099,a100
-    T_BENCH=60 bash "$0" bench 128x128x64,256x256x256
+    T_TESTS=100 bash "$0" tests
+    T_ACCEL=80 bash "$0" cuda a050,a090,a099,a100,cloud
+    T_ACCEL=100 bash "$0" cpu a050,a090,a099,a100
+    T_BENCH=40 bash "$0" bench 128x128x64,256x256x256
+    ;;
+  lean)
+    # the least that shows the device-side correction: its test and the CUDA benchmark
+    bash "$0" build || exit 1
+    (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout 120 ctest --output-on-failure \
+      -R "Acceleration.CUDA|Backends.CUDA|HardCases.CUDA") > "$OUT/ctest.log" 2>&1
+    grep -E "tests passed|Failed|Passed|FAIL" "$OUT/ctest.log" | tee -a "$SUMMARY"
+    T_ACCEL=80 bash "$0" cuda a050,a090,a099,a100
+    T_ACCEL=90 bash "$0" cpu a099,a100
     ;;
 esac
