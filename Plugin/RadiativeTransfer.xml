@@ -265,7 +265,7 @@
       </IntVectorProperty>
       <IntVectorProperty name="OutputRadiance" command="SetOutputRadiance" number_of_elements="1" default_values="1" panel_visibility="advanced">
         <BooleanDomain name="bool" />
-        <Documentation>Keep the 12-direction arrays MediaRadiance and Source in the output (default). RTE Volume Render's media term reads MediaRadiance. Off: fluence only (MediaFluence, TotalFluence, DirectFluence and the medium), which saves 48 bytes per point of memory (the solution's own MediaRadiance array) and 96 bytes per point in a written file; the field data RadianceOmitted says so (docs/Memory.md).</Documentation>
+        <Documentation>Keep the 12-direction arrays MediaRadiance and Source in the output (default). RTE Volume Render's media term reads MediaRadiance. Off: fluence only (MediaFluence, TotalFluence, DirectFluence and the medium), which saves 48 bytes per point of memory (the solution's own MediaRadiance array) and 96 bytes per point of data in a written file (128 in inline-binary base64); the field data RadianceOmitted says so (docs/Memory.md).</Documentation>
       </IntVectorProperty>
       <IntVectorProperty name="HaloExchangePeriod" command="SetHaloExchangePeriod" number_of_elements="1" default_values="1" panel_visibility="advanced">
         <IntRangeDomain name="range" min="1" max="64" />
