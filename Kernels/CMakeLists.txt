@@ -52,6 +52,12 @@ if (RTE_ENABLE_OPENCL)
   if (OpenCL_FOUND)
     set(rte_cl_inputs
       "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/Portability.h"
+      "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/physics/Lattice.h"
+      "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/physics/Phase.h"
+      "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/physics/Transport.h"
+      "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/physics/Marching.h"
+      "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/physics/Render.h"
+      "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/physics/PerPoint.h"
       "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/Physics.h"
       "${CMAKE_CURRENT_SOURCE_DIR}/include/rte/SyntheticKernels.h"
       "${CMAKE_CURRENT_SOURCE_DIR}/src/opencl/RteKernels.cl")

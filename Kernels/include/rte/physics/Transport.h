@@ -1,0 +1,246 @@
+/*
+ * rte/physics/Transport.h -- the iteration (paper eq. 10): in-scattering, the transport update, the media fluence and the discrete energy balance.
+ * Part of rte/Physics.h (the one source of truth for the equations; conventions there), in the
+ * same C subset for C++, OpenCL C and CUDA (rte/Portability.h).
+ */
+#ifndef RTE_PHYSICS_TRANSPORT_H
+#define RTE_PHYSICS_TRANSPORT_H
+
+#ifndef __OPENCL_VERSION__
+#include "rte/physics/Phase.h"
+#endif
+
+/* ------------------------------------------------------------------ the iteration (eq. 10)
+ * In-scattered radiance S_e = sum_d w I_d P(omega_d, omega_e) = sum_d kappa[class(d,e)] I_d.
+ * Written as the total plus corrections so that it costs about 10 operations a direction. */
+RTE_HOT_FN void rteInScatter(const float* kappa, const float* incoming, float* inScattered)
+{
+  float total = 0.0f;
+  RTE_UNROLL
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
+  {
+    total += incoming[d];
+  }
+  /* near[e]: sum of the 4 directions at dot 1/2 from e. */
+  float nearSum[RTE_NUM_DIRS];
+  RTE_UNROLL
+  for (int e = 0; e < RTE_NUM_DIRS; ++e)
+  {
+    float s = 0.0f;
+    RTE_UNROLL
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    {
+      if (rteDotClass(d, e) == 1)
+      {
+        s += incoming[d];
+      }
+    }
+    nearSum[e] = s;
+  }
+  float c0 = kappa[0] - kappa[2];
+  float c1 = kappa[1] - kappa[2];
+  float c3 = kappa[3] - kappa[2];
+  float c4 = kappa[4] - kappa[2];
+  RTE_UNROLL
+  for (int e = 0; e < RTE_NUM_DIRS; ++e)
+  {
+    int o = e ^ 1;
+    /* the directions at dot -1/2 from e are those at dot +1/2 from its opposite */
+    inScattered[e] = kappa[2] * total + c0 * incoming[e] + c4 * incoming[o] + c1 * nearSum[e] +
+      c3 * nearSum[o];
+  }
+}
+
+/* Opacity of the half step between the domain boundary and a boundary point: the lattice
+ * points sit half a cell inside the domain, so light entering from the vacuum crosses only
+ * half a step of medium before reaching them: 1 - e^(-tau/2) = 1 - sqrt(1 - alpha). */
+RTE_HOT_FN float rteHalfStepOpacity(float alpha) { return 1.0f - RTE_SQRT(1.0f - alpha); }
+
+/* The half step's opacity and the factor on the source gathered along it (h / alpha; 0 where
+ * alpha = 0, where there is no source either), per plane of directions. Written without
+ * branches: a point's inflow directions then only select among these values, which keeps the
+ * update one straight-line body for SIMD across points (CPU backend). */
+RTE_HOT_FN void rteHalfStepTerms(const float* alpha, float* halfAlpha, float* halfScale)
+{
+  RTE_UNROLL
+  for (int c = 0; c < 3; ++c)
+  {
+    float h = rteHalfStepOpacity(alpha[c]);
+    float positive = alpha[c] > 0.0f ? 1.0f : 0.0f;
+    float safe = alpha[c] > 0.0f ? alpha[c] : 1.0f;
+    halfAlpha[c] = h;
+    halfScale[c] = positive * (h / safe);
+  }
+}
+
+/* One Jacobi update of the media radiance at a point, the paper's eq. 10:
+ *   L_e = (1 - alpha_e) I_e + alpha_e a S_e + Q_e,
+ * with alpha_e the opacity over the step of direction e, a the albedo, S_e the in-scattered
+ * radiance and Q_e the single-scattered direct light (the volumetric source).
+ * The in-scattering happens along the whole step, so S is evaluated from the radiance at the
+ * step's midpoint, M_d = (I_d + L_d)/2, with L_d the point's own radiance of the previous
+ * iterate ("midpoint quadrature", second order). midpoint == 0 gives M = I, the paper's
+ * literal form ("upstream quadrature", first order). docs/Physics.md compares both
+ * with Monte Carlo. For the directions in `inflowMask` (upstream neighbour outside: vacuum,
+ * I = 0) the step inside the medium is half as long (rteHalfStepOpacity), and so are the
+ * in-scattering and the source gathered along it. */
+RTE_HOT_FN void rteTransportUpdate(const float* incoming, const float* previous, int midpoint,
+                               const float* source, const float* alpha, float albedo,
+                               const float* kappa, int inflowMask, float* outgoing)
+{
+  float mid[RTE_NUM_DIRS], inScattered[RTE_NUM_DIRS];
+  RTE_UNROLL
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
+  {
+    mid[d] = midpoint ? 0.5f * (incoming[d] + previous[d]) : incoming[d];
+  }
+  rteInScatter(kappa, mid, inScattered);
+  float halfAlpha[3], halfScale[3];
+  rteHalfStepTerms(alpha, halfAlpha, halfScale);
+  RTE_UNROLL
+  for (int e = 0; e < RTE_NUM_DIRS; ++e)
+  {
+    int plane = rteDirectionPlane(e);
+    int halfStep = (inflowMask >> e) & 1;
+    float a = halfStep ? halfAlpha[plane] : alpha[plane];
+    float q = halfStep ? source[e] * halfScale[plane] : source[e];
+    outgoing[e] = (1.0f - a) * incoming[e] + a * albedo * inScattered[e] + q;
+  }
+}
+
+/* The same for isotropic scattering (kappa = 1/12 for every class): S_e is the mean of M. */
+RTE_HOT_FN void rteTransportUpdateIsotropic(const float* incoming, const float* previous,
+                                        int midpoint, const float* source, const float* alpha,
+                                        float albedo, int inflowMask, float* outgoing)
+{
+  float total = 0.0f;
+  RTE_UNROLL
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
+  {
+    total += midpoint ? 0.5f * (incoming[d] + previous[d]) : incoming[d];
+  }
+  float mean = total * (1.0f / 12.0f);
+  float halfAlpha[3], halfScale[3];
+  rteHalfStepTerms(alpha, halfAlpha, halfScale);
+  RTE_UNROLL
+  for (int e = 0; e < RTE_NUM_DIRS; ++e)
+  {
+    int plane = rteDirectionPlane(e);
+    int halfStep = (inflowMask >> e) & 1;
+    float a = halfStep ? halfAlpha[plane] : alpha[plane];
+    float q = halfStep ? source[e] * halfScale[plane] : source[e];
+    outgoing[e] = (1.0f - a) * incoming[e] + a * albedo * mean + q;
+  }
+}
+
+/* Gather the incoming radiance I_d = L^(p - step_d)(omega_d) for point (i,j,k) of the storage;
+ * 0 from outside the stored lattice (vacuum boundary; at slab boundaries the storage holds a
+ * ghost layer, so "outside" is the outside of the whole volume). Returns the mask of the
+ * directions whose upstream neighbour is outside (bit d). */
+RTE_FN int rteGatherIncoming(const RTE_GLOBAL float* radiance, RteLattice lat, int i, int j,
+                             int k, float* incoming)
+{
+  long n = (long)lat.nx * (long)lat.ny * (long)lat.nz;
+  int inflow = 0;
+  RTE_UNROLL
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
+  {
+    int ox, oy, oz;
+    rteDirectionOffset(d, &ox, &oy, &oz);
+    int qi = i - ox, qj = j - oy, qk = k - oz;
+    float v = 0.0f;
+    if (qi >= 0 && qi < lat.nx && qj >= 0 && qj < lat.ny && qk >= 0 && qk < lat.nz)
+    {
+      v = radiance[(long)d * n + ((long)qk * lat.ny + qj) * lat.nx + qi];
+    }
+    else
+    {
+      inflow |= 1 << d;
+    }
+    incoming[d] = v;
+  }
+  return inflow;
+}
+
+/* ------------------------------------------------------------------ outputs and bookkeeping
+ * Media fluence at p: phi_m = w sum_d (I_d + L_d) / 2. I_d is the radiance one step upstream
+ * of p and L_d the radiance at p; their mean is the radiance at the step's midpoint, and the 12
+ * midpoints are symmetric about p, so this is a second-order estimate of the fluence at p
+ * (and its absorption sigma_a phi_m V matches the discrete absorption to second order). */
+RTE_FN float rteMediaFluencePoint(const float* incoming, const float* outgoing)
+{
+  float s = 0.0f;
+  RTE_UNROLL
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
+  {
+    s += incoming[d] + outgoing[d];
+  }
+  return 0.5f * RTE_DIR_WEIGHT * s;
+}
+
+/* Discrete energy bookkeeping of eq. 10 at one point. A beam of direction e at a point of
+ * cell volume V carries the power B_e L_e with B_e = w V sigma_t / alpha_e (-> w V / Delta_e in
+ * a void): in an infinite medium the radiance of eq. 10 is the exact L, whose collision rate
+ * density is sigma_t L. Per point:
+ *   absorbed = sum_e B_e alpha_e (I_e - a S_e)        (removed from the beams minus re-emitted)
+ *   escaped  = sum_e B_e L_e  over e whose downstream neighbour is outside
+ *   source   = sum_e B_e Q_e
+ * (with the half-step opacity and source for the directions in inflowMask, as in the update)
+ * In a homogeneous medium the B_e are the same everywhere, the transport terms telescope, and
+ * at convergence sum(source) = sum(absorbed) + sum(escaped) exactly. `outsideMask` has bit e
+ * set when p + step_e is outside the stored lattice. */
+/* The power one unit of source Q_e injects per sweep into direction e at a point: B_e times
+ * the share of the step inside the medium (the half step for a direction entering from the
+ * vacuum, as in rteTransportUpdate); B_e = w V sigma_t / alpha_e (w V / Delta_e in a void) is
+ * the beam factor of rteMediaBalancePoint. */
+RTE_FN float rteSourceBeamPower(float sigmaT, float stepLength, float cellVolume, int halfStep)
+{
+  float alpha = rteOpacity(sigmaT, stepLength);
+  float beam = RTE_DIR_WEIGHT * cellVolume * (alpha > 0.0f ? sigmaT / alpha : 1.0f / stepLength);
+  if (halfStep)
+  {
+    beam *= alpha > 0.0f ? rteHalfStepOpacity(alpha) / alpha : 0.0f;
+  }
+  return beam;
+}
+
+RTE_FN void rteMediaBalancePoint(const float* incoming, const float* outgoing, int midpoint,
+                                 const float* source, int inflowMask, int outsideMask,
+                                 float sigmaT, float albedo, const float* kappa,
+                                 const float* stepLength, float cellVolume, float* absorbed,
+                                 float* escaped, float* sourcePower)
+{
+  float mid[RTE_NUM_DIRS], inScattered[RTE_NUM_DIRS];
+  RTE_UNROLL
+  for (int d = 0; d < RTE_NUM_DIRS; ++d)
+  {
+    mid[d] = midpoint ? 0.5f * (incoming[d] + outgoing[d]) : incoming[d];
+  }
+  rteInScatter(kappa, mid, inScattered);
+  float ab = 0.0f, es = 0.0f, sp = 0.0f;
+  RTE_UNROLL
+  for (int e = 0; e < RTE_NUM_DIRS; ++e)
+  {
+    int plane = rteDirectionPlane(e);
+    float alpha = rteOpacity(sigmaT, stepLength[plane]);
+    float beam = rteSourceBeamPower(sigmaT, stepLength[plane], cellVolume, 0);
+    float a = alpha;
+    if (inflowMask & (1 << e))
+    {
+      /* the half step from the domain boundary (as in rteTransportUpdate) */
+      a = rteHalfStepOpacity(alpha);
+    }
+    ab += beam * a * (incoming[e] - albedo * inScattered[e]);
+    sp += rteSourceBeamPower(sigmaT, stepLength[plane], cellVolume, (inflowMask >> e) & 1) *
+      source[e];
+    if (outsideMask & (1 << e))
+    {
+      es += beam * outgoing[e];
+    }
+  }
+  *absorbed = ab;
+  *escaped = es;
+  *sourcePower = sp;
+}
+
+#endif /* RTE_PHYSICS_TRANSPORT_H */
