@@ -10,6 +10,14 @@
 #ifndef RTE_PORTABILITY_H
 #define RTE_PORTABILITY_H
 
+/* A signed 64-bit index on every platform: OpenCL C's long is 64 bits, C++'s long only on
+ * LP64 systems (32 bits on Windows), long long everywhere. */
+#if defined(__OPENCL_VERSION__)
+typedef long RteIndex;
+#else
+typedef long long RteIndex;
+#endif
+
 #if defined(__OPENCL_VERSION__)
 /* ------------------------------------------------------------ OpenCL C */
 #define RTE_FN

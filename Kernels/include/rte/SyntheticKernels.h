@@ -31,8 +31,8 @@
 /* Index offsets of the grid level's 6 step directions (2m, m = 0..5). */
 typedef struct
 {
-  long step[RTE_SYN_STEPS];
-  long n;
+  RteIndex step[RTE_SYN_STEPS];
+  RteIndex n;
 } RteSynStencil;
 
 /* One direction's radiance after the isotropic correction c (rte::CorrectedRadiance says why
@@ -44,7 +44,7 @@ RTE_FN float rteSynCorrected(float value, float correction, int nonNegative)
 }
 
 /* The mean over the 12 directions of a direction-major radiance field at point p. */
-RTE_FN float rteSynMean(long p, long stride, const RTE_GLOBAL float* radiance)
+RTE_FN float rteSynMean(RteIndex p, RteIndex stride, const RTE_GLOBAL float* radiance)
 {
   float s = 0.0f;
   for (int d = 0; d < 12; ++d)
@@ -54,7 +54,7 @@ RTE_FN float rteSynMean(long p, long stride, const RTE_GLOBAL float* radiance)
 
 /* After a sweep: the mean change r at a corrected point (0 elsewhere); `before` takes the mean
  * the next correction measures its change from. */
-RTE_FN void rteSynMeanChangeAt(long p, long stride, const RTE_GLOBAL float* radiance,
+RTE_FN void rteSynMeanChangeAt(RteIndex p, RteIndex stride, const RTE_GLOBAL float* radiance,
                                const RTE_GLOBAL int* aggregate, RTE_GLOBAL float* before,
                                RTE_GLOBAL float* change)
 {
@@ -64,13 +64,13 @@ RTE_FN void rteSynMeanChangeAt(long p, long stride, const RTE_GLOBAL float* radi
 }
 
 /* The grid level's operator at p: out = diag in - sum over the 12 steps of G in. */
-RTE_FN float rteSynStencilAt(long p, RteSynStencil st, const RTE_GLOBAL float* G,
+RTE_FN float rteSynStencilAt(RteIndex p, RteSynStencil st, const RTE_GLOBAL float* G,
                              const RTE_GLOBAL float* diag, const RTE_GLOBAL float* in)
 {
   float v = diag[p] * in[p];
   for (int m = 0; m < RTE_SYN_STEPS; ++m)
   {
-    long up = p + st.step[m], down = p - st.step[m];
+    RteIndex up = p + st.step[m], down = p - st.step[m];
     if (up >= 0 && up < st.n)
       v -= G[m * st.n + p] * in[up];
     if (down >= 0 && down < st.n)
@@ -80,7 +80,7 @@ RTE_FN float rteSynStencilAt(long p, RteSynStencil st, const RTE_GLOBAL float* G
 }
 
 /* A coarse level's operator at row i. */
-RTE_FN float rteSynRowAt(long i, const RTE_GLOBAL int* rowStart, const RTE_GLOBAL int* col,
+RTE_FN float rteSynRowAt(RteIndex i, const RTE_GLOBAL int* rowStart, const RTE_GLOBAL int* col,
                          const RTE_GLOBAL float* cond, const RTE_GLOBAL float* diag,
                          const RTE_GLOBAL float* in)
 {
@@ -91,14 +91,14 @@ RTE_FN float rteSynRowAt(long i, const RTE_GLOBAL int* rowStart, const RTE_GLOBA
 }
 
 /* Damped Jacobi: x += omega (b - Ax) / diag, with r = Ax. */
-RTE_FN void rteSynJacobiAt(long i, float omega, RTE_GLOBAL float* x, const RTE_GLOBAL float* b,
+RTE_FN void rteSynJacobiAt(RteIndex i, float omega, RTE_GLOBAL float* x, const RTE_GLOBAL float* b,
                            const RTE_GLOBAL float* r, const RTE_GLOBAL float* diag)
 {
   x[i] += omega * (b[i] - r[i]) / diag[i];
 }
 
 /* Restriction of the residual b - r to coarse node a: the sum over its members. */
-RTE_FN float rteSynRestrictAt(long a, const RTE_GLOBAL int* memberStart,
+RTE_FN float rteSynRestrictAt(RteIndex a, const RTE_GLOBAL int* memberStart,
                               const RTE_GLOBAL int* members, const RTE_GLOBAL float* b,
                               const RTE_GLOBAL float* r)
 {
@@ -109,7 +109,7 @@ RTE_FN float rteSynRestrictAt(long a, const RTE_GLOBAL int* memberStart,
 }
 
 /* Prolongation: fine node i takes its coarse node's value. */
-RTE_FN void rteSynProlongAt(long i, const RTE_GLOBAL int* aggregate, RTE_GLOBAL float* x,
+RTE_FN void rteSynProlongAt(RteIndex i, const RTE_GLOBAL int* aggregate, RTE_GLOBAL float* x,
                             const RTE_GLOBAL float* coarse)
 {
   int a = aggregate[i];
@@ -118,11 +118,11 @@ RTE_FN void rteSynProlongAt(long i, const RTE_GLOBAL int* aggregate, RTE_GLOBAL 
 }
 
 /* The coarsest level: row i of x = inverse b (the inverse dense, row-major, n x n). */
-RTE_FN float rteSynDenseAt(long i, long n, const RTE_GLOBAL float* inverse,
+RTE_FN float rteSynDenseAt(RteIndex i, RteIndex n, const RTE_GLOBAL float* inverse,
                            const RTE_GLOBAL float* b)
 {
   float v = 0.0f;
-  for (long j = 0; j < n; ++j)
+  for (RteIndex j = 0; j < n; ++j)
     v += inverse[i * n + j] * b[j];
   return v;
 }
@@ -130,7 +130,7 @@ RTE_FN float rteSynDenseAt(long i, long n, const RTE_GLOBAL float* inverse,
 /* The correction c = A^-1 r - r at a corrected point (x holds A^-1 r, r the mean change; 0
  * elsewhere), added to the 12 directions of the radiance at every point (so that the cut at 0
  * acts everywhere, as on the host path); `before` moves with it. */
-RTE_FN void rteSynFinishAt(long p, long stride, const RTE_GLOBAL int* aggregate,
+RTE_FN void rteSynFinishAt(RteIndex p, RteIndex stride, const RTE_GLOBAL int* aggregate,
                            const RTE_GLOBAL float* x, const RTE_GLOBAL float* change,
                            RTE_GLOBAL float* before, RTE_GLOBAL float* radiance, int nonNegative)
 {

@@ -101,8 +101,8 @@ RTE_FN float rteSampleTrilinear(const RTE_GLOBAL float* field, int stride, int c
   int k = rteAxisCell(x.z, vol.sz, vol.nz, &fz);
   int di = vol.nx > 1 ? 1 : 0;
   int dj = vol.ny > 1 ? vol.nx : 0;
-  long dk = vol.nz > 1 ? (long)vol.nx * vol.ny : 0;
-  long p = ((long)k * vol.ny + j) * vol.nx + i;
+  RteIndex dk = vol.nz > 1 ? (RteIndex)vol.nx * vol.ny : 0;
+  RteIndex p = ((RteIndex)k * vol.ny + j) * vol.nx + i;
   const RTE_GLOBAL float* f = field + c;
   float c00 = f[p * stride] + fx * (f[(p + di) * stride] - f[p * stride]);
   float c10 = f[(p + dj) * stride] + fx * (f[(p + dj + di) * stride] - f[(p + dj) * stride]);

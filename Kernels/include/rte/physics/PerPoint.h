@@ -15,18 +15,18 @@
  * OpenCL and CUDA kernels call them once per work item / thread. Indices are storage indices
  * p = (k*ny + j)*nx + i of the stored (local) lattice. */
 
-RTE_FN void rteStorageIndex(long p, RteLattice lat, int* i, int* j, int* k)
+RTE_FN void rteStorageIndex(RteIndex p, RteLattice lat, int* i, int* j, int* k)
 {
-  long layer = (long)lat.nx * (long)lat.ny;
+  RteIndex layer = (RteIndex)lat.nx * (RteIndex)lat.ny;
   *k = (int)(p / layer);
-  long r = p - (long)(*k) * layer;
+  RteIndex r = p - (RteIndex)(*k) * layer;
   *j = (int)(r / lat.nx);
-  *i = (int)(r - (long)(*j) * lat.nx);
+  *i = (int)(r - (RteIndex)(*j) * lat.nx);
 }
 
 /* InitialApproximation at point p: ray march every light through the whole grid's march field
  * ((sigma_t, sigma_e) interleaved), then the direct fluence, optical depths, source and guess. */
-RTE_FN void rteInitialApproximationAt(long p, RteParams prm, const RTE_GLOBAL float* extinction,
+RTE_FN void rteInitialApproximationAt(RteIndex p, RteParams prm, const RTE_GLOBAL float* extinction,
                                       const RTE_GLOBAL float* albedo,
                                       const RTE_GLOBAL float* anisotropy,
                                       const RTE_GLOBAL float* march,
@@ -36,7 +36,7 @@ RTE_FN void rteInitialApproximationAt(long p, RteParams prm, const RTE_GLOBAL fl
                                       RTE_GLOBAL float* source, RTE_GLOBAL float* guess)
 {
   RteLattice lat = prm.lat;
-  long n = (long)lat.nx * (long)lat.ny * (long)lat.nz;
+  RteIndex n = (RteIndex)lat.nx * (RteIndex)lat.ny * (RteIndex)lat.nz;
   int i, j, k;
   rteStorageIndex(p, lat, &i, &j, &k);
   RteVolume whole;
@@ -70,8 +70,8 @@ RTE_FN void rteInitialApproximationAt(long p, RteParams prm, const RTE_GLOBAL fl
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
-    source[(long)d * n + p] = q[d];
-    guess[(long)d * n + p] = prm.diffusionGuess ? guessHere[d] : 0.0f;
+    source[(RteIndex)d * n + p] = q[d];
+    guess[(RteIndex)d * n + p] = prm.diffusionGuess ? guessHere[d] : 0.0f;
   }
 }
 
@@ -85,15 +85,15 @@ RTE_FN void rteIteratePointAt(int i, int j, int k, RteParams prm, const RTE_GLOB
                               float* magnitude)
 {
   RteLattice lat = prm.lat;
-  long n = (long)lat.nx * (long)lat.ny * (long)lat.nz;
-  long p = ((long)k * lat.ny + j) * lat.nx + i;
+  RteIndex n = (RteIndex)lat.nx * (RteIndex)lat.ny * (RteIndex)lat.nz;
+  RteIndex p = ((RteIndex)k * lat.ny + j) * lat.nx + i;
   float incoming[RTE_NUM_DIRS], previous[RTE_NUM_DIRS], q[RTE_NUM_DIRS], out[RTE_NUM_DIRS];
   int inflow = rteGatherIncoming(cur, lat, i, j, k, incoming);
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
-    previous[d] = cur[(long)d * n + p];
-    q[d] = source[(long)d * n + p];
+    previous[d] = cur[(RteIndex)d * n + p];
+    q[d] = source[(RteIndex)d * n + p];
   }
   float stepLength[3], alpha[3];
   rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
@@ -113,7 +113,7 @@ RTE_FN void rteIteratePointAt(int i, int j, int k, RteParams prm, const RTE_GLOB
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
-    next[(long)d * n + p] = out[d];
+    next[(RteIndex)d * n + p] = out[d];
     ch += RTE_FABS(out[d] - previous[d]);
     mag += out[d];
   }
@@ -122,7 +122,7 @@ RTE_FN void rteIteratePointAt(int i, int j, int k, RteParams prm, const RTE_GLOB
 }
 
 /* The same by storage index (for backends that enumerate points linearly). */
-RTE_FN void rteIteratePoint(long p, RteParams prm, const RTE_GLOBAL float* cur,
+RTE_FN void rteIteratePoint(RteIndex p, RteParams prm, const RTE_GLOBAL float* cur,
                             RTE_GLOBAL float* next, const RTE_GLOBAL float* source,
                             const RTE_GLOBAL float* extinction, const RTE_GLOBAL float* albedo,
                             const RTE_GLOBAL float* anisotropy,
@@ -136,12 +136,12 @@ RTE_FN void rteIteratePoint(long p, RteParams prm, const RTE_GLOBAL float* cur,
 }
 
 /* The media radiance at point p scattered towards the eye (the render's pre-pass). */
-RTE_FN float rteMediaViewAt(long p, RteParams prm, RteCamera cam,
+RTE_FN float rteMediaViewAt(RteIndex p, RteParams prm, RteCamera cam,
                             const RTE_GLOBAL float* radiance, const RTE_GLOBAL float* anisotropy,
                             const RTE_CONSTANT float* phaseTable)
 {
   RteLattice lat = prm.lat;
-  long n = (long)lat.nx * (long)lat.ny * (long)lat.nz;
+  RteIndex n = (RteIndex)lat.nx * (RteIndex)lat.ny * (RteIndex)lat.nz;
   int i, j, k;
   rteStorageIndex(p, lat, &i, &j, &k);
   RteVec3 towardsEye;
@@ -160,7 +160,7 @@ RTE_FN float rteMediaViewAt(long p, RteParams prm, RteCamera cam,
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
-    rad[d] = radiance[(long)d * n + p];
+    rad[d] = radiance[(RteIndex)d * n + p];
   }
   float g = prm.uniformAnisotropy ? anisotropy[0] : anisotropy[p];
   return rteMediaInScatterTowards(rad, towardsEye, g, phaseTable, lat.sx, lat.sy, lat.sz);
@@ -203,7 +203,7 @@ RTE_FN void rteRenderPixel(int px, int py, RteCamera cam, RteRenderParams rp,
   rteCameraRay(cam, px, py, &o, &d);
   float L, A;
   rteRenderRay(o, d, rp, extinction, albedo, anisotropy, opticalDepth, mediaView, lights, &L, &A);
-  long pix = (long)py * cam.width + px;
+  RteIndex pix = (RteIndex)py * cam.width + px;
   radiance[pix] = L;
   opacity[pix] = A;
 }

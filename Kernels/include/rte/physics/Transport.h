@@ -140,7 +140,7 @@ RTE_HOT_FN void rteTransportUpdateIsotropic(const float* incoming, const float* 
 RTE_FN int rteGatherIncoming(const RTE_GLOBAL float* radiance, RteLattice lat, int i, int j,
                              int k, float* incoming)
 {
-  long n = (long)lat.nx * (long)lat.ny * (long)lat.nz;
+  RteIndex n = (RteIndex)lat.nx * (RteIndex)lat.ny * (RteIndex)lat.nz;
   int inflow = 0;
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
@@ -151,7 +151,7 @@ RTE_FN int rteGatherIncoming(const RTE_GLOBAL float* radiance, RteLattice lat, i
     float v = 0.0f;
     if (qi >= 0 && qi < lat.nx && qj >= 0 && qj < lat.ny && qk >= 0 && qk < lat.nz)
     {
-      v = radiance[(long)d * n + ((long)qk * lat.ny + qj) * lat.nx + qi];
+      v = radiance[(RteIndex)d * n + ((RteIndex)qk * lat.ny + qj) * lat.nx + qi];
     }
     else
     {
