@@ -22,7 +22,9 @@ case "$STEP" in
     command -v ninja >/dev/null && GEN="-G Ninja"
     cmake -S Kernels -B $B $GEN -DCMAKE_BUILD_TYPE=Release -DRTE_ENABLE_CUDA=ON -DRTE_ENABLE_OPENCL=ON \
       -DCMAKE_CUDA_ARCHITECTURES=90 > "$OUT/build.log" 2>&1 || { tail -30 "$OUT/build.log"; exit 1; }
-    cmake --build $B -j"$(nproc)" >> "$OUT/build.log" 2>&1 || { tail -40 "$OUT/build.log"; exit 1; }
+    # BUILD_TARGETS (optional): only these targets (a shorter build for a short lease)
+    cmake --build $B -j"$(nproc)" ${BUILD_TARGETS:+--target $BUILD_TARGETS} >> "$OUT/build.log" 2>&1 \
+      || { tail -40 "$OUT/build.log"; exit 1; }
     echo "build: ok" | tee -a "$SUMMARY"
     ;;
   tests)
@@ -52,7 +54,8 @@ case "$STEP" in
     ;;
   lean)
     # the least that shows the device-side correction: its test and the CUDA benchmark
-    bash "$0" build || exit 1
+    BUILD_TARGETS="rte_test_acceleration rte_test_backends rte_test_hardcases rte_accel_bench" \
+      bash "$0" build || exit 1
     (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout 120 ctest --output-on-failure \
       -R "Acceleration.CUDA|Backends.CUDA|HardCases.CUDA") > "$OUT/ctest.log" 2>&1
     grep -E "tests passed|Failed|Passed|FAIL" "$OUT/ctest.log" | tee -a "$SUMMARY"
