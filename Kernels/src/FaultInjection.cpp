@@ -1,6 +1,8 @@
 // Fault injection for the failure paths of a distributed FCCIteration (rte/FaultInjection.h).
 #include "rte/FaultInjection.h"
 
+#include "rte/Acceleration.h"
+
 #include <cerrno>
 #include <cstdlib>
 #include <utility>
@@ -13,7 +15,7 @@ Status Refuse(const std::string& text, const std::string& why)
 {
   return Status::Error(ErrorCode::InvalidProperty,
     "RTE_FAULT_INJECTION is '" + text + "': " + why +
-      " (expected <call>:<rank>:<n>, call Iterate, ReadLayer or WriteLayer, rank >= 0, n >= 1)");
+      " (expected <call>:<rank>:<n>, call Iterate, ReadLayer, WriteLayer or Correction, rank >= 0, n >= 1)");
 }
 
 bool ParseInteger(const std::string& s, long long minimum, long long& value)
@@ -36,6 +38,7 @@ const char* CallName(FaultInjection::Call call)
     case FaultInjection::Call::Iterate: return "Iterate";
     case FaultInjection::Call::ReadLayer: return "ReadLayer";
     case FaultInjection::Call::WriteLayer: return "WriteLayer";
+    case FaultInjection::Call::Correction: return "Correction";
     default: return "none";
   }
 }
@@ -70,13 +73,55 @@ public:
     return this->Inner->WriteLayer(storageLayer, values);
   }
   Status MeanRadiance(std::vector<float>& mean) override { return this->Inner->MeanRadiance(mean); }
-  SyntheticDevice* SyntheticSolver() override { return this->Inner->SyntheticSolver(); }
+  SyntheticDevice* SyntheticSolver() override
+  {
+    SyntheticDevice* device = this->Inner->SyntheticSolver();
+    if (!device || this->Fault.call != FaultInjection::Call::Correction)
+      return device;
+    if (!this->Device)
+      this->Device.reset(new FaultyDevice(*device, *this));
+    return this->Device.get();
+  }
   Status AddIsotropic(const std::vector<float>& correction, bool nonNegative) override
   {
     return this->Inner->AddIsotropic(correction, nonNegative);
   }
 
 private:
+  // the device-side correction, whose mean change (its first step) fails at the n-th correction
+  class FaultyDevice : public SyntheticDevice
+  {
+  public:
+    FaultyDevice(SyntheticDevice& inner, FaultySession& owner)
+      : Inner(inner)
+      , Owner(owner)
+    {
+    }
+    Status Upload(const SyntheticOperator& op) override { return this->Inner.Upload(op); }
+    Status Snapshot() override { return this->Inner.Snapshot(); }
+    Status MeanChange() override
+    {
+      if (this->Owner.Fails(FaultInjection::Call::Correction))
+        return this->Owner.Failure();
+      return this->Inner.MeanChange();
+    }
+    Status Apply(int level, SynVec in, SynVec out) override { return this->Inner.Apply(level, in, out); }
+    Status Jacobi(int level, float omega) override { return this->Inner.Jacobi(level, omega); }
+    Status Restrict(int level) override { return this->Inner.Restrict(level); }
+    Status Prolong(int level) override { return this->Inner.Prolong(level); }
+    Status SolveCoarsest(int level) override { return this->Inner.SolveCoarsest(level); }
+    Status Zero(int level, SynVec v) override { return this->Inner.Zero(level, v); }
+    Status Copy(int level, SynVec to, SynVec from) override { return this->Inner.Copy(level, to, from); }
+    Status Axpy(int level, SynVec y, float a, SynVec x) override { return this->Inner.Axpy(level, y, a, x); }
+    Status Xpay(int level, SynVec y, SynVec x, float b) override { return this->Inner.Xpay(level, y, x, b); }
+    Status Dot(int level, SynVec a, SynVec b, double& out) override { return this->Inner.Dot(level, a, b, out); }
+    Status Finish(bool nonNegative) override { return this->Inner.Finish(nonNegative); }
+
+  private:
+    SyntheticDevice& Inner;
+    FaultySession& Owner;
+  };
+
   bool Fails(FaultInjection::Call call)
   {
     return call == this->Fault.call && ++this->Calls == this->Fault.count;
@@ -90,6 +135,7 @@ private:
   }
 
   std::unique_ptr<IterationSession> Inner;
+  std::unique_ptr<FaultyDevice> Device;
   FaultInjection Fault;
   int Rank = 0;
   long long Calls = 0;
@@ -113,6 +159,8 @@ Status ParseFaultInjection(const char* text, FaultInjection& fault)
     fault.call = FaultInjection::Call::ReadLayer;
   else if (call == "WriteLayer")
     fault.call = FaultInjection::Call::WriteLayer;
+  else if (call == "Correction")
+    fault.call = FaultInjection::Call::Correction;
   else
     return Refuse(s, "'" + call + "' is not a call that can fail");
   long long rank = 0;

@@ -495,11 +495,18 @@ private:
     // distributed, the correction is solved on the host of every rank from the gathered change
     const bool deviceSide = !this->Distributed && this->B.Kind() != BackendKind::CPU &&
       this->Session->SyntheticSolver() != nullptr;
+    const bool autoOnDevice = deviceSide && (this->B.Kind() != BackendKind::CUDA || kSyntheticAutoOnCuda);
     bool want = options.acceleration == IterationAcceleration::Synthetic ||
-      this->B.Kind() == BackendKind::CPU || deviceSide;
+      this->B.Kind() == BackendKind::CPU || autoOnDevice;
     if (this->Distributed)
       want = this->Comm->AllAgree(want);
-    if (!want)
+    if (!want && deviceSide)
+    {
+      report.accelerationNote = "Auto: off on " + this->B.Description() +
+        " (the device-side correction has not been run on a CUDA GPU yet: choose Acceleration ="
+        " Diffusion synthetic to use it)";
+    }
+    else if (!want)
     {
       report.accelerationNote = "Auto: off on " + this->B.Description() +
         (this->Distributed ? " slabs" : "") +
@@ -832,12 +839,23 @@ private:
       if (accelerateHere)
       {
         const Status sa = this->Accelerate(!st.Ok());
-        if (!sa)
+        if (!sa && st && this->Synthetic)
+        {
+          // the device-side correction failed (one rank): the radiance is the sweep's (the
+          // correction is added last), so plain sweeps go on, and the note says why
+          this->Accel.reset();
+          this->Synthetic = nullptr;
+          report.accelerationTurnedOffAt = it;
+          report.accelerationNote += "; the device-side correction failed at iteration " +
+            std::to_string(it) + " (" + sa.message + "): turned off, plain sweeps go on";
+        }
+        else if (!sa)
         {
           report.reason = StopReason::Failed;
           return this->Stop(st ? sa : st); // every rank leaves here; a rank whose sweep failed says why
         }
-        rec.accelerated = true;
+        else
+          rec.accelerated = true;
       }
       // A failed sweep or exchange is carried to the next residual reduction (at most
       // max(ResidualInterval, HaloExchangePeriod) - 1 sweeps later; until then the other ranks

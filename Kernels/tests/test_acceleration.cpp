@@ -24,6 +24,7 @@
 
 #include <complex>
 #include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -143,10 +144,11 @@ std::size_t Negatives(const std::vector<float>& v)
 // `backend`): the same solution. With a GPU backend the correction must be solved on the device.
 void Compare(rte::Backend& plainBackend, rte::Backend& backend, const char* name,
              const rte::Scene& scene, double tolerance, double plainTolerance, double maxDifference,
-             int maxAccelerated, bool expectOn, bool bootstrap = false)
+             int maxAccelerated, bool expectOn, bool bootstrap = false,
+             rte::IterationAcceleration mode = rte::IterationAcceleration::Auto)
 {
   Run plain = Solve(plainBackend, scene, rte::IterationAcceleration::Off, plainTolerance, 20000, bootstrap);
-  Run fast = Solve(backend, scene, rte::IterationAcceleration::Auto, tolerance, 20000, bootstrap);
+  Run fast = Solve(backend, scene, mode, tolerance, 20000, bootstrap);
   if (!plain.ok || !fast.ok)
     return;
   const double diff = rte::RelativeL2(fast.r.radiance.data, plain.r.radiance.data);
@@ -325,8 +327,14 @@ int DeviceSide(rte::BackendKind kind)
     return rtetest::BackendUnavailable(rte::BackendKindName(kind), note);
   std::printf("the correction on %s\n", device->Description().c_str());
   std::unique_ptr<rte::Backend> cpu = rte::CreateCpuBackend(0);
-  Compare(*cpu, *device, "albedo 0.99, 64^3", rtetest::Cube(64, 1.0, 0.99), 1e-7, 1e-9, 1e-5, 60, true);
-  Compare(*cpu, *device, "albedo 1, 40^3", rtetest::Cube(40, 1.0, 1.0), 1e-7, 1e-10, 1e-5, 60, true);
+  // Auto where it uses the device-side correction; on CUDA, until kSyntheticAutoOnCuda,
+  // Diffusion synthetic (what Auto would then choose is the same on these scenes)
+  const rte::IterationAcceleration mode = kind == rte::BackendKind::CUDA && !rte::kSyntheticAutoOnCuda
+    ? rte::IterationAcceleration::Synthetic : rte::IterationAcceleration::Auto;
+  Compare(*cpu, *device, "albedo 0.99, 64^3", rtetest::Cube(64, 1.0, 0.99), 1e-7, 1e-9, 1e-5, 60, true,
+          false, mode);
+  Compare(*cpu, *device, "albedo 1, 40^3", rtetest::Cube(40, 1.0, 1.0), 1e-7, 1e-10, 1e-5, 60, true,
+          false, mode);
   {
     rte::Scene s = rtetest::Cube(40, 0.1, 0.99);
     const int n = 40;
@@ -340,11 +348,35 @@ int DeviceSide(rte::BackendKind kind)
           else if (i > n / 2)
             s.medium.extinction[p] = 1000.0f;
         }
-    Compare(*cpu, *device, "void and a 1e4 jump, 40^3", s, 1e-7, 1e-9, 1e-5, 200, true);
+    Compare(*cpu, *device, "void and a 1e4 jump, 40^3", s, 1e-7, 1e-9, 1e-5, 200, true, false, mode);
   }
   Compare(*cpu, *device, "bootstrapped dense ball beside the light, 40^3", BootstrapBall(), 1e-7, 1e-9,
-          1e-5, 100, true, true);
-  Compare(*cpu, *device, "thin (sigma_t h 0.2), 40^3", rtetest::Cube(40, 0.2, 0.9), 1e-7, 1e-7, 1e-5, 400, false);
+          1e-5, 100, true, true, mode);
+  Compare(*cpu, *device, "thin (sigma_t h 0.2), 40^3", rtetest::Cube(40, 0.2, 0.9), 1e-7, 1e-7, 1e-5, 400, false,
+          false, mode);
+  // a device-side correction that fails (RTE_FAULT_INJECTION=Correction:0:3: the third one):
+  // the acceleration turns off with the reason, plain sweeps reach the same solution
+  {
+    const rte::Scene s = rtetest::Cube(32, 1.0, 0.99);
+    Run plain = Solve(*cpu, s, rte::IterationAcceleration::Off, 1e-9, 20000);
+    setenv("RTE_FAULT_INJECTION", "Correction:0:3", 1);
+    Run fast = Solve(*device, s, rte::IterationAcceleration::Synthetic, 1e-7, 20000);
+    unsetenv("RTE_FAULT_INJECTION");
+    if (plain.ok && fast.ok)
+    {
+      const double diff = rte::RelativeL2(fast.r.radiance.data, plain.r.radiance.data);
+      RTE_REPORT("failed correction at the 3rd: turned off at iteration %d, %d iterations, %s, "
+                 "%.2e from plain; %s", fast.r.report.accelerationTurnedOffAt, fast.r.report.iterations,
+                 rte::StopReasonName(fast.r.report.reason), diff, fast.r.report.accelerationNote.c_str());
+      RTE_CHECK(fast.r.report.accelerationTurnedOffAt == 3 &&
+                  fast.r.report.accelerationNote.find("device-side correction failed at iteration 3") != std::string::npos &&
+                  fast.r.report.accelerationNote.find("injected fault") != std::string::npos,
+                "a failed device-side correction: turned off at %d (%s)", fast.r.report.accelerationTurnedOffAt,
+                fast.r.report.accelerationNote.c_str());
+      RTE_CHECK(fast.r.report.reason == rte::StopReason::Converged && diff <= 1e-5,
+                "after a failed correction: %s, %.2e from plain", rte::StopReasonName(fast.r.report.reason), diff);
+    }
+  }
   return RTE_TEST_RESULT();
 }
 

@@ -91,6 +91,11 @@ constexpr double kSyntheticMaxAbsorptionOpacity = 0.2;
 // (solved on the device: SyntheticDevice); not on GPU slabs, where the correction is solved on
 // the host and the radiance moves through it layer by layer per corrected sweep.
 constexpr double kSyntheticMinActiveFraction = 0.01;
+// Auto's device-side correction on CUDA. Off until the CUDA path has run on a GPU
+// (Kernels.Acceleration.CUDA): it is compiled and shares its element loops
+// (rte/SyntheticKernels.h) and its driver (CorrectOn) with the OpenCL path, which runs and is
+// tested (PoCL), but no GPU could be had to run it. Diffusion synthetic uses it on CUDA.
+constexpr bool kSyntheticAutoOnCuda = false;
 
 // Host memory the acceleration needs per point of the whole grid (the 12-neighbour operator, its
 // multigrid, the solve's vectors and the mean radiances; measured 105 bytes per point on 96^3).

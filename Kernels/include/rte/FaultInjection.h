@@ -3,7 +3,8 @@
 // may wait forever in a collective call.
 //
 // The switch is the environment variable RTE_FAULT_INJECTION = "<call>:<rank>:<n>":
-//   <call>  Iterate, ReadLayer or WriteLayer (the IterationSession call that fails),
+//   <call>  Iterate, ReadLayer or WriteLayer (the IterationSession call that fails), or
+//           Correction (the device-side synthetic correction: its mean change fails),
 //   <rank>  the rank (slab) whose call fails, 0 on a single rank,
 //   <n>     the n-th such call of that rank's FCCIteration fails (1 = the first).
 // ReadLayer and WriteLayer are the halo exchange's calls: a single rank makes none. Unset or
@@ -27,7 +28,8 @@ struct FaultInjection
     None,
     Iterate,
     ReadLayer,
-    WriteLayer
+    WriteLayer,
+    Correction // the device-side synthetic correction (SyntheticDevice::MeanChange) of one rank
   };
   Call call = Call::None;
   int rank = 0;
