@@ -28,17 +28,8 @@ from paraview.simple import *  # noqa: F401,F403
 from paraview import servermanager
 from vtkmodules.util.numpy_support import vtk_to_numpy
 
-
-def find_plugin(explicit):
-    if explicit:
-        return explicit
-    here = os.path.dirname(os.path.abspath(__file__))
-    for candidate in (os.environ.get("RTE_PLUGIN", ""),
-                      os.path.join(here, "..", "build", "lib", "paraview-5.11", "plugins",
-                                   "RadiativeTransfer", "RadiativeTransfer.so")):
-        if candidate and os.path.exists(candidate):
-            return os.path.abspath(candidate)
-    return None
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from demo import find_plugin  # noqa: E402 (the main job's plugin lookup)
 
 
 def field(proxy, name):

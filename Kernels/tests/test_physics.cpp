@@ -9,6 +9,7 @@
 #include "rte/Scenes.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -329,18 +330,27 @@ void TestIterationErrorEstimate()
 }
 
 // A progress callback that asks to stop (a GUI abort) stops the iteration with Aborted.
-void TestAbort()
+// The built-in cloud of `dims` on one rank and its initial approximation on `backend`.
+void CloudInitial(rte::Backend& backend, std::array<int, 3> dims, rte::Problem& problem,
+                  rte::InitialApproximationResult& init)
 {
   rte::SceneOptions o;
-  o.dims = { { 24, 24, 16 } };
+  o.dims = dims;
   const rte::Scene scene = rte::MakeScene(rte::SceneKind::Cloud, o);
+  rte::Status st = rte::MakeProblem(scene, rte::Slab(), problem);
+  if (st)
+    st = rte::RunInitialApproximation(backend, problem, rte::BuildMarchField(problem),
+      rte::InitialApproximationOptions(), init);
+  RTE_CHECK(st.Ok(), "%s", st.message.c_str());
+}
+
+void TestAbort()
+{
   auto backend = MakeBackend();
   rte::Problem problem;
-  rte::Status st = rte::MakeProblem(scene, rte::Slab(), problem);
   rte::InitialApproximationResult init;
-  st = rte::RunInitialApproximation(*backend, problem, rte::BuildMarchField(problem),
-    rte::InitialApproximationOptions(), init);
-  RTE_CHECK(st.Ok(), "%s", st.message.c_str());
+  CloudInitial(*backend, { { 24, 24, 16 } }, problem, init);
+  rte::Status st;
   rte::IterationOptions io;
   io.maxIterations = 1000;
   io.tolerance = 0.0;
@@ -361,17 +371,12 @@ void TestAbort()
 // gives the same residuals to the last bit, the same stop iteration and the same radiance.
 void TestReproducible()
 {
-  rte::SceneOptions o;
-  o.dims = { { 40, 36, 28 } };
-  const rte::Scene scene = rte::MakeScene(rte::SceneKind::Cloud, o);
   std::string note;
   std::unique_ptr<rte::Backend> backend = rte::CreateBackend(g_kind, &note, 5);
   rte::Problem problem;
-  rte::Status st = rte::MakeProblem(scene, rte::Slab(), problem);
   rte::InitialApproximationResult init;
-  st = rte::RunInitialApproximation(*backend, problem, rte::BuildMarchField(problem),
-    rte::InitialApproximationOptions(), init);
-  RTE_CHECK(st.Ok(), "%s", st.message.c_str());
+  CloudInitial(*backend, { { 40, 36, 28 } }, problem, init);
+  rte::Status st;
   std::vector<double> first;
   std::vector<float> firstRadiance;
   int firstIterations = 0, differing = 0;

@@ -29,6 +29,20 @@ def parse_args(extra=None):
     return args
 
 
+def run_captured(fn):
+    """fn() with VTK's output window captured (pvbatch prints Python output through it too, so
+    only around fn): returns fn's result and the text written meanwhile (errors, warnings)."""
+    from vtkmodules.vtkCommonCore import vtkOutputWindow, vtkStringOutputWindow
+    previous = vtkOutputWindow.GetInstance()
+    capture = vtkStringOutputWindow()
+    vtkOutputWindow.SetInstance(capture)
+    try:
+        result = fn()
+    finally:
+        vtkOutputWindow.SetInstance(previous)
+    return result, capture.GetOutput()
+
+
 def load_plugin(path, ns):
     LoadPlugin(path, remote=False, ns=ns)
 

@@ -6,7 +6,6 @@ import os
 import sys
 
 from paraview.simple import *  # noqa: F401,F403
-from vtkmodules.vtkCommonCore import vtkOutputWindow, vtkStringOutputWindow
 import rtetest
 import bad_input_cases
 
@@ -17,19 +16,8 @@ def extra(ap):
 
 args = rtetest.parse_args(extra)
 rtetest.load_plugin(args.plugin, globals())
-default_window = vtkOutputWindow.GetInstance()
 ns = globals()
-
-
-def run_captured(fn):
-    # pvbatch prints Python output through the output window too: capture only around fn
-    capture = vtkStringOutputWindow()
-    vtkOutputWindow.SetInstance(capture)
-    try:
-        result = fn()
-    finally:
-        vtkOutputWindow.SetInstance(default_window)
-    return result, capture.GetOutput()
+run_captured = rtetest.run_captured
 if args.group == "resources":
     os.environ["RTE_MAX_MEMORY"] = "1e6"
 

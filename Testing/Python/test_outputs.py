@@ -13,22 +13,11 @@
 import numpy as np
 from paraview.simple import *  # noqa: F401,F403
 from vtkmodules.util.numpy_support import vtk_to_numpy
-from vtkmodules.vtkCommonCore import vtkOutputWindow, vtkStringOutputWindow
 import rtetest
 
 args = rtetest.parse_args()
 rtetest.load_plugin(args.plugin, globals())
-default_window = vtkOutputWindow.GetInstance()
-
-
-def captured(fn):
-    capture = vtkStringOutputWindow()
-    vtkOutputWindow.SetInstance(capture)
-    try:
-        result = fn()
-    finally:
-        vtkOutputWindow.SetInstance(default_window)
-    return result, capture.GetOutput()
+captured = rtetest.run_captured
 
 
 scene = RTEScene(Scene="Cloud", Dimensions=[24, 24, 12])
