@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <sstream>
 #include <thread>
+#include <type_traits>
 
 namespace rte
 {
@@ -742,7 +743,7 @@ Status SyntheticAcceleration::DeviceOperator(const SyntheticOperator*& out)
     std::unique_ptr<SyntheticOperator> op(new SyntheticOperator);
     const Stencil& F = I.Fine;
     const std::size_t n = F.n;
-    op->stencil.n = static_cast<long>(n);
+    op->stencil.n = static_cast<RteIndex>(n);
     for (int m = 0; m < RTE_SYN_STEPS; ++m)
       op->stencil.step[m] = F.step[m];
     op->G.resize(RTE_SYN_STEPS * n);
@@ -809,6 +810,28 @@ Status SyntheticAcceleration::DeviceOperator(const SyntheticOperator*& out)
   }
   out = I.DeviceOp.get();
   return Status::Success();
+}
+
+void SyntheticAcceleration::ReleaseDeviceArrays()
+{
+  SyntheticOperator* op = this->P->DeviceOp.get();
+  if (!op)
+    return;
+  auto release = [](auto& v) { std::decay_t<decltype(v)>().swap(v); };
+  release(op->G);
+  release(op->diag);
+  release(op->active);
+  release(op->coarsestInverse);
+  for (SyntheticOperator::Coarse& c : op->levels)
+  {
+    release(c.rowStart);
+    release(c.col);
+    release(c.cond);
+    release(c.diag);
+    release(c.memberStart);
+    release(c.members);
+    release(c.parentAggregate);
+  }
 }
 
 namespace

@@ -610,6 +610,7 @@ private:
       if (sd)
       {
         this->Synthetic = this->Session->SyntheticSolver();
+        this->Accel->ReleaseDeviceArrays(); // the device holds them now
         report.accelerationNote += "; solved on the device";
       }
       else if (options.acceleration == IterationAcceleration::Auto)

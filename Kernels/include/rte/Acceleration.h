@@ -208,6 +208,10 @@ public:
   // The operator as flat arrays for a device (built on the first call; empty levels when no
   // point gets the correction). Fails when the coarsest level is too large for a dense inverse.
   Status DeviceOperator(const SyntheticOperator*& op);
+  // After the device holds the operator: free the host copy's arrays (about 128 bytes per
+  // point), keeping what CorrectOn reads (the level count and sizes, the smoother's settings);
+  // DeviceOperator then returns that metadata only (one upload per acceleration object).
+  void ReleaseDeviceArrays();
   // The same correction as Correct, solved on the device next to the radiance: the mean change
   // of the sweep just made (device.MeanChange()), the V-cycle preconditioned CG, and the
   // correction added to the radiance (device.Finish). Only scalars come back to the host.
