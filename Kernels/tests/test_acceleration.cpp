@@ -380,6 +380,32 @@ int DeviceSide(rte::BackendKind kind)
   return RTE_TEST_RESULT();
 }
 
+// The device-side correction's memory per point (SyntheticOperator::DeviceBytes, what the GPU
+// backends check before the upload; docs/Memory.md quotes it): measured 127-129 bytes per point
+// on 32^3-96^3 (albedo 0.99 cubes, every point corrected); the check keeps it in 100-140.
+void CheckDeviceBytes()
+{
+  for (int n : { 32, 64, 96 })
+  {
+    const rte::Scene s = rtetest::Cube(n, 1.0, 0.99);
+    rte::Problem problem;
+    rte::Status st = rte::MakeProblem(s, rte::Slab(), problem);
+    std::unique_ptr<rte::SyntheticAcceleration> accel;
+    if (st)
+      st = rte::SyntheticAcceleration::Create(problem, rte::InScatterQuadrature::Midpoint, 0, accel);
+    const rte::SyntheticOperator* op = nullptr;
+    if (st)
+      st = accel->DeviceOperator(op);
+    RTE_CHECK(st.Ok(), "%d^3: %s", n, st.message.c_str());
+    if (!st)
+      continue;
+    const double perPoint = static_cast<double>(op->DeviceBytes()) / problem.StoredPoints();
+    RTE_REPORT("device-side correction, %d^3: %zu coarse levels (coarsest %zu nodes), %.1f bytes per point",
+               n, op->levels.size(), op->levels.empty() ? std::size_t(0) : op->levels.back().n, perPoint);
+    RTE_CHECK(perPoint >= 100.0 && perPoint <= 140.0, "%d^3: %.1f bytes per point (100-140)", n, perPoint);
+  }
+}
+
 int main(int argc, char** argv)
 {
   if (argc > 1)
@@ -392,6 +418,7 @@ int main(int argc, char** argv)
     return 2;
   }
   CheckCoefficient();
+  CheckDeviceBytes();
   std::unique_ptr<rte::Backend> cpu = rte::CreateCpuBackend(0);
   // 2. the case: at most 60 iterations; plain run to 1e-9 (about 1100 sweeps)
   Compare(*cpu, "albedo 0.99, 64^3", rtetest::Cube(64, 1.0, 0.99), 1e-7, 1e-9, 1e-5, 60, true);
