@@ -243,21 +243,19 @@ public:
                            : Status::Error(ErrorCode::BackendError, "clEnqueueWriteBuffer: " + ClError(e));
   }
 
+  // Enqueue and wait for the queue to finish.
   Status Run1D(cl_kernel k, std::size_t count, const char* what)
   {
-    if (count == 0)
-      return Status::Success();
-    const std::size_t local = this->GroupSize;
-    const std::size_t global = (count + local - 1) / local * local;
-    cl_int e = clEnqueueNDRangeKernel(this->Queue, k, 1, nullptr, &global, &local, 0, nullptr, nullptr);
-    if (e == CL_SUCCESS)
-      e = clFinish(this->Queue);
+    Status st = this->Enqueue1D(k, count, what);
+    if (!st || count == 0)
+      return st;
+    const cl_int e = clFinish(this->Queue);
     return e == CL_SUCCESS ? Status::Success()
                            : Status::Error(ErrorCode::BackendError, std::string(what) + ": " + ClError(e));
   }
 
-  // Enqueue without waiting (the synthetic correction's chain of small kernels: the queue is
-  // in order, and the next blocking read waits for all of them).
+  // Enqueue without waiting (the sweeps and the synthetic correction's chain of small kernels:
+  // the queue is in order, and the next blocking read waits for all of them).
   Status Enqueue1D(cl_kernel k, std::size_t count, const char* what)
   {
     if (count == 0)
