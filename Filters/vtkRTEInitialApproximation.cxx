@@ -54,6 +54,15 @@ void vtkRTEInitialApproximation::RemoveAllAdditionalLights()
   }
 }
 
+void vtkRTEInitialApproximation::SetAdditionalLightsValueCount(int count)
+{
+  if (count != this->AdditionalLightsValueCount)
+  {
+    this->AdditionalLightsValueCount = count;
+    this->Modified();
+  }
+}
+
 int vtkRTEInitialApproximation::GetNumberOfAdditionalLights() const
 {
   return static_cast<int>(this->AdditionalLights.size() / 4);
@@ -187,6 +196,14 @@ void vtkRTEInitialApproximation::AddLights(rte::Scene& scene)
 bool vtkRTEInitialApproximation::BuildScene(vtkImageData* input, vtkInformationVector** inputVector,
   const int wholeExtent[6], rte::Scene& scene, int& association, std::string& message)
 {
+  if (this->AdditionalLightsValueCount >= 0 && this->AdditionalLightsValueCount % 4 != 0)
+  {
+    const int n = this->AdditionalLightsValueCount;
+    message = "AdditionalLights has " + std::to_string(n) +
+      " values: each light needs 4 (x, y, z, power), so that is " + std::to_string(n / 4) +
+      " light(s) and " + std::to_string(n % 4) + " value(s) left over";
+    return false;
+  }
   if (this->Backend < 0 || this->Backend > 3)
   {
     message = "Backend is " + std::to_string(this->Backend) +

@@ -70,6 +70,11 @@ public:
   void AddAdditionalLight(double x, double y, double z, double power);
   void RemoveAllAdditionalLights();
   int GetNumberOfAdditionalLights() const;
+  /// The number of AdditionalLights values the user set (ParaView's server manager sends it
+  /// before the lights, vtkSIRTECountedDoubleVectorProperty): RequestData refuses a count that
+  /// is not 4 per light, since the server manager drops an incomplete last tuple. -1 (the
+  /// default, for C++ callers of AddAdditionalLight): not checked.
+  void SetAdditionalLightsValueCount(int count);
   ///@}
 
   ///@{
@@ -155,6 +160,7 @@ protected:
   double LightPosition[3] = { 0.0, 0.0, 0.0 };
   double LightPower = 1.0;
   std::vector<double> AdditionalLights;
+  int AdditionalLightsValueCount = -1;
   double RayMarchStep = 0.5;
   bool DiffusionGuess = true;
   int MediaGuess = 1;

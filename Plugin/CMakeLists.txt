@@ -1,8 +1,10 @@
-# The ParaView layer: the plugin definition and its server-manager XML (no physics, no data
-# conversion). The scanned paraview.plugin here is a link to the top-level one (see README).
+# The ParaView layer: the plugin definition, its server-manager XML (no physics, no data
+# conversion) and one server-manager property class (ServerManager/). The scanned
+# paraview.plugin here is a link to the top-level one (see README).
 paraview_add_plugin(RadiativeTransfer
   REQUIRED_ON_SERVER
   VERSION "${PROJECT_VERSION}"
-  MODULES RadiativeTransfer::Filters
+  MODULES RadiativeTransfer::Filters RadiativeTransfer::ServerManager
   MODULE_FILES "${PROJECT_SOURCE_DIR}/Filters/vtk.module"
+    "${CMAKE_CURRENT_SOURCE_DIR}/ServerManager/vtk.module"
   SERVER_MANAGER_XML RadiativeTransfer.xml)

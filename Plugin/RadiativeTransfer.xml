@@ -154,8 +154,17 @@
         <Documentation>Power P of the main light (its radiant intensity is P / 4 pi). Fluences are in the same power unit per world unit squared.</Documentation>
       </DoubleVectorProperty>
       <DoubleVectorProperty name="AdditionalLights" command="AddAdditionalLight" clean_command="RemoveAllAdditionalLights"
-                            repeat_command="1" number_of_elements_per_command="4" number_of_elements="0" use_index="0">
-        <Documentation>Further isotropic point lights, each given as x, y, z, power (world units). Their contributions are superposed.</Documentation>
+                            repeat_command="1" number_of_elements_per_command="4" number_of_elements="0" use_index="0"
+                            si_class="vtkSIRTECountedDoubleVectorProperty" count_command="SetAdditionalLightsValueCount">
+        <Documentation>Further isotropic point lights, each given as x, y, z, power (world units; 4 values per light: any other count is an error). Their contributions are superposed.</Documentation>
+        <Hints>
+          <ShowComponentLabels>
+            <ComponentLabel component="0" label="x" />
+            <ComponentLabel component="1" label="y" />
+            <ComponentLabel component="2" label="z" />
+            <ComponentLabel component="3" label="power" />
+          </ShowComponentLabels>
+        </Hints>
       </DoubleVectorProperty>
       <DoubleVectorProperty name="RayMarchStep" command="SetRayMarchStep" number_of_elements="1" default_values="0.5" panel_visibility="advanced">
         <DoubleRangeDomain name="range" min="0.01" max="4" />

@@ -131,6 +131,16 @@ out.SetSpacing(1.0, -1.0, 1.0)
      lambda ns: ns["RTEFCCIteration"](Input=_init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"]),
                                       TimeLimit=-1.0),
      ["TimeLimit is -1 s", "finite and >= 0"]),
+    # ParaView's server manager cuts a repeatable property to whole tuples; the plugin's
+    # vtkSIRTECountedDoubleVectorProperty passes the count so that these are refused
+    ("properties", "AdditionalLights with 7 values",
+     lambda ns: _init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"],
+                      AdditionalLights=[6.0, 6.0, 4.0, 1.0, 3.0, 3.0, 3.0]),
+     ["AdditionalLights has 7 values", "1 light(s) and 3 value(s) left over"]),
+    ("properties", "AdditionalLights with 3 values and no main light",
+     lambda ns: _init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"], MainLight=0,
+                      AdditionalLights=[6.0, 6.0, 4.0]),
+     ["AdditionalLights has 3 values", "0 light(s) and 3 value(s) left over"]),
     # --- resources
     ("resources", "grid too large for the memory (RTE_MAX_MEMORY=1e6)",
      lambda ns: _init(ns, _scene(ns, Dimensions=[30, 30, 30]), ExtinctionArray=["POINTS", "Extinction"]),
