@@ -10,17 +10,22 @@
 #include "vtkFieldData.h"
 #include "vtkFloatArray.h"
 #include "vtkImageData.h"
+#include "vtkInformation.h"
+#include "vtkInformationVector.h"
 #include "vtkMatrix3x3.h"
 #include "vtkNew.h"
 #include "vtkPointData.h"
 #include "vtkSmartPointer.h"
 #include "vtkStringArray.h"
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cfloat>
 #include <cmath>
+#include <map>
 #include <memory>
+#include <mutex>
 #include <sstream>
 
 namespace rtevtk
@@ -586,6 +591,51 @@ InterruptScope::~InterruptScope()
 bool InterruptScope::Requested()
 {
   return gInterrupted != 0;
+}
+
+namespace
+{
+struct ReportedError
+{
+  vtkMTimeType pipelineTime = 0;
+  std::string text;
+};
+// keyed by the filter: a filter made later at the same address has a later modification time
+std::mutex reportedMutex;
+std::map<const vtkAlgorithm*, ReportedError> reported;
+
+// the latest modification of the filter or of anything upstream of it (the data objects' own
+// times change on every request, as the pipeline writes its information into them)
+vtkMTimeType PipelineTime(vtkAlgorithm* algorithm, int depth = 0)
+{
+  vtkMTimeType t = algorithm->GetMTime();
+  if (depth > 256)
+    return t;
+  for (int port = 0; port < algorithm->GetNumberOfInputPorts(); ++port)
+    for (int c = 0; c < algorithm->GetNumberOfInputConnections(port); ++c)
+      if (vtkAlgorithm* up = algorithm->GetInputAlgorithm(port, c))
+        t = std::max(t, PipelineTime(up, depth + 1));
+  return t;
+}
+} // namespace
+
+bool FirstReport(vtkAlgorithm* algorithm, const std::string& text)
+{
+  ReportedError now;
+  now.text = text;
+  now.pipelineTime = PipelineTime(algorithm);
+  std::lock_guard<std::mutex> lock(reportedMutex);
+  auto it = reported.find(algorithm);
+  const bool repeat = it != reported.end() && it->second.text == now.text &&
+    it->second.pipelineTime == now.pipelineTime;
+  reported[algorithm] = now;
+  return !repeat;
+}
+
+void ClearReport(vtkAlgorithm* algorithm)
+{
+  std::lock_guard<std::mutex> lock(reportedMutex);
+  reported.erase(algorithm);
 }
 
 } // namespace rtevtk

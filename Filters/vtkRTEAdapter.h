@@ -139,6 +139,18 @@ private:
   bool Installed = false;
 };
 
+// Reports a filter's input error once. VTK runs a failed filter again each time the same
+// unchanged output is asked for (in the GUI: Apply, the representation and the data
+// information; in pvbatch: UpdatePipeline, Show, Fetch), so one bad value printed its message
+// three to five times. FirstReport says whether `text` is new for the state of the filter and
+// everything upstream (their modification times): a repeat still fails, only its message is
+// left out (VTK's
+// own "returned failure" line still comes each time). Only for failures that an unchanged
+// request repeats exactly (bad input, bad properties), not for aborts or resources.
+// ClearReport forgets the filter's last message (call it when the filter succeeds).
+bool FirstReport(vtkAlgorithm* algorithm, const std::string& text);
+void ClearReport(vtkAlgorithm* algorithm);
+
 } // namespace rtevtk
 
 #endif

@@ -197,7 +197,10 @@ int vtkRTEFCCIteration::RequestData(
   }
   if (!rtevtk::AgreeAll(slab.parallel, ok))
   {
-    vtkErrorMacro(<< rtevtk::FailureMessage(slab.parallel, ok, message));
+    // a bad input or property: the same unchanged request fails the same way, reported once
+    const std::string text = rtevtk::FailureMessage(slab.parallel, ok, message);
+    if (rtevtk::FirstReport(this, text))
+      vtkErrorMacro(<< text);
     output->Initialize();
     return 0;
   }
@@ -511,6 +514,7 @@ int vtkRTEFCCIteration::RequestData(
   table->AddColumn(power);
   table->AddColumn(iterError);
   table->AddColumn(accelerated);
+  rtevtk::ClearReport(this);
   this->UpdateProgress(1.0);
   return 1;
 }

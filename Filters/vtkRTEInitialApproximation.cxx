@@ -477,7 +477,10 @@ int vtkRTEInitialApproximation::RequestData(
   }
   if (!rtevtk::AgreeAll(slab.parallel, ok))
   {
-    vtkErrorMacro(<< rtevtk::FailureMessage(slab.parallel, ok, message));
+    // a bad input or property: the same unchanged request fails the same way, reported once
+    const std::string text = rtevtk::FailureMessage(slab.parallel, ok, message);
+    if (rtevtk::FirstReport(this, text))
+      vtkErrorMacro(<< text);
     output->Initialize();
     return 0;
   }
@@ -641,6 +644,7 @@ int vtkRTEInitialApproximation::RequestData(
     vtkOutputWindow::GetInstance()->DisplayText(
       ("RTEInitialApproximation: " + effects.Report() + guess + "\n").c_str());
   }
+  rtevtk::ClearReport(this);
   this->UpdateProgress(1.0);
   return 1;
 }

@@ -11,12 +11,15 @@
 #include "vtkPointData.h"
 #include "vtkStreamingDemandDrivenPipeline.h"
 
+#include "vtkRTEAdapter.h"
+
 #include "rte/Backend.h"
 #include "rte/Scenes.h"
 
 #include <algorithm>
 #include <cmath>
 #include <new>
+#include <sstream>
 
 vtkStandardNewMacro(vtkRTESceneSource);
 
@@ -47,26 +50,35 @@ int vtkRTESceneSource::RequestData(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
   vtkImageData* output = vtkImageData::GetData(outputVector);
+  // a bad property: the same unchanged request fails the same way, reported once
+  auto fail = [this](const std::string& text) {
+    if (rtevtk::FirstReport(this, text))
+      vtkErrorMacro(<< text);
+    return 0;
+  };
   if (this->Scene < 0 || this->Scene > 3)
   {
-    vtkErrorMacro("Scene is " << this->Scene
+    std::ostringstream e;
+    e << "Scene is " << this->Scene
                               << ": it must be 0 (Cloud), 1 (SmokePlume), 2 (TissuePhantom) or "
-                                 "3 (HomogeneousCube).");
-    return 0;
+                                 "3 (HomogeneousCube).";
+    return fail(e.str());
   }
   for (int c = 0; c < 3; ++c)
   {
     if (this->Dimensions[c] < 1 || this->Dimensions[c] > 4096)
     {
-      vtkErrorMacro("Dimensions[" << c << "] is " << this->Dimensions[c]
-                                  << ": it must be in [1, 4096].");
-      return 0;
+      std::ostringstream e;
+      e << "Dimensions[" << c << "] is " << this->Dimensions[c]
+                                  << ": it must be in [1, 4096].";
+      return fail(e.str());
     }
   }
   if (!(this->Spacing > 0.0) || !std::isfinite(this->Spacing))
   {
-    vtkErrorMacro("Spacing is " << this->Spacing << ": it must be > 0.");
-    return 0;
+    std::ostringstream e;
+    e << "Spacing is " << this->Spacing << ": it must be > 0.";
+    return fail(e.str());
   }
   rte::SceneOptions o;
   o.dims = { { this->Dimensions[0], this->Dimensions[1], this->Dimensions[2] } };
@@ -90,10 +102,11 @@ int vtkRTESceneSource::RequestData(
   const double available = static_cast<double>(rte::HostMemoryForInputs());
   if (needed > available)
   {
-    vtkErrorMacro("Dimensions (" << o.dims[0] << ", " << o.dims[1] << ", " << o.dims[2] << ") need "
+    std::ostringstream e;
+    e << "Dimensions (" << o.dims[0] << ", " << o.dims[1] << ", " << o.dims[2] << ") need "
                                  << needed / 1e9 << " GB for the scene's arrays on this rank but "
-                                 << available / 1e9 << " GB of memory is available.");
-    return 0;
+                                 << available / 1e9 << " GB of memory is available.";
+    return fail(e.str());
   }
   rte::Scene scene;
   try
@@ -102,20 +115,22 @@ int vtkRTESceneSource::RequestData(
   }
   catch (const std::bad_alloc&)
   {
-    vtkErrorMacro("Dimensions (" << o.dims[0] << ", " << o.dims[1] << ", " << o.dims[2]
+    std::ostringstream e;
+    e << "Dimensions (" << o.dims[0] << ", " << o.dims[1] << ", " << o.dims[2]
                                  << "): the scene's arrays could not be allocated (" << needed / 1e9
-                                 << " GB).");
-    return 0;
+                                 << " GB).";
+    return fail(e.str());
   }
   for (std::size_t p = 0; p < scene.medium.extinction.size(); ++p)
   {
     if (!std::isfinite(scene.medium.extinction[p]))
     {
-      vtkErrorMacro("Spacing is " << this->Spacing << ": the scene's extinction (its optical "
+      std::ostringstream e;
+      e << "Spacing is " << this->Spacing << ": the scene's extinction (its optical "
                                   << "thickness per voxel divided by Spacing) is "
                                   << scene.medium.extinction[p]
-                                  << ", beyond the float range; use a larger Spacing (other units).");
-      return 0;
+                                  << ", beyond the float range; use a larger Spacing (other units).";
+      return fail(e.str());
     }
   }
 
@@ -144,6 +159,7 @@ int vtkRTESceneSource::RequestData(
   pow->InsertNextValue(scene.lights[0].power);
   output->GetFieldData()->AddArray(pos);
   output->GetFieldData()->AddArray(pow);
+  rtevtk::ClearReport(this);
   return 1;
 }
 

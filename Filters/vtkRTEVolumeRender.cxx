@@ -181,7 +181,10 @@ int vtkRTEVolumeRender::RequestData(
   }
   if (!rtevtk::AgreeAll(slab.parallel, ok))
   {
-    vtkErrorMacro(<< rtevtk::FailureMessage(slab.parallel, ok, message));
+    // a bad input or property: the same unchanged request fails the same way, reported once
+    const std::string text = rtevtk::FailureMessage(slab.parallel, ok, message);
+    if (rtevtk::FirstReport(this, text))
+      vtkErrorMacro(<< text);
     return 0;
   }
   if (this->Backend != 0 && backend->Kind() != static_cast<rte::BackendKind>(this->Backend))
@@ -278,6 +281,7 @@ int vtkRTEVolumeRender::RequestData(
   rtevtk::SetFieldValue(fd, "NumberOfRanks", slab.parallel.size);
   rtevtk::SetFieldValue(fd, "VolumeRenderSeconds",
     std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  rtevtk::ClearReport(this);
   this->UpdateProgress(1.0);
   return 1;
 }

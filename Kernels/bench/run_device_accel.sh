@@ -53,13 +53,15 @@ case "$STEP" in
     T_BENCH=40 bash "$0" bench 128x128x64,256x256x256
     ;;
   lean)
-    # the least that shows the device-side correction: its test and the CUDA benchmark
-    BUILD_TARGETS="rte_test_acceleration rte_test_backends rte_test_hardcases rte_accel_bench" \
+    # the least that shows the device-side correction: its tests, the CUDA benchmark against the
+    # CPU's, and the bare sweep (rte_bench)
+    BUILD_TARGETS="rte_test_acceleration rte_test_backends rte_test_hardcases rte_test_physics rte_accel_bench rte_bench" \
       bash "$0" build || exit 1
-    (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout 120 ctest --output-on-failure \
-      -R "Acceleration.CUDA|Backends.CUDA|HardCases.CUDA") > "$OUT/ctest.log" 2>&1
-    grep -E "tests passed|Failed|Passed|FAIL" "$OUT/ctest.log" | tee -a "$SUMMARY"
-    T_ACCEL=80 bash "$0" cuda a050,a090,a099,a100
+    (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout 150 ctest -j4 --output-on-failure \
+      -R "Acceleration.CUDA|Backends.CUDA|HardCases.CUDA|Physics.CUDA") > "$OUT/ctest.log" 2>&1
+    grep -E "tests passed|Failed|Passed|FAIL|bytes per point|iterations" "$OUT/ctest.log" | head -60 | tee -a "$SUMMARY"
+    T_ACCEL=80 bash "$0" cuda a050,a090,a099,a100,cloud
     T_ACCEL=90 bash "$0" cpu a099,a100
+    T_BENCH=40 bash "$0" bench 128x128x64,256x256x256
     ;;
 esac

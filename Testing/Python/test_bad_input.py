@@ -60,6 +60,37 @@ if args.group == "resources":
         rtetest.check(init.GetDataInformation().GetNumberOfPoints() > 0, "unavailable backend: falls back and runs",
                       used, "a result")
 
+if args.group == "values":
+    # VTK runs a failed filter again whenever its unchanged output is asked for (UpdatePipeline,
+    # Fetch, a representation, the data information: in the GUI one Apply printed the error
+    # three times): the message comes once per change of the filter or its input, however often
+    # it is asked
+    def ask_often(proxy, times):
+        def fn():
+            proxy.UpdatePipeline()
+            for _ in range(times):
+                rtetest.fetch(proxy)
+        return run_captured(fn)[1]
+    scene = RTEScene(Dimensions=[12, 12, 8])
+    init = RTEInitialApproximation(Input=scene, ExtinctionArray=["POINTS", "Extinction"],
+                                   LightPosition=[6.0, 6.0, 4.0], Albedo=1.5)
+    text = ask_often(init, 3)
+    requests = text.count("returned failure")
+    rtetest.check(requests >= 3, "repeated requests of a failed filter: VTK runs it again", requests, ">= 3")
+    rtetest.check(text.count("Albedo is 1.5") == 1, "an unchanged failure asked %d times: reported once" % requests,
+                  text.count("Albedo is 1.5"), 1)
+    init.Albedo = 2.0
+    text = ask_often(init, 2)
+    rtetest.check(text.count("Albedo is 2") == 1, "a changed property: its new error, once", text.count("Albedo is 2"), 1)
+    init.Albedo = 1.5
+    text = ask_often(init, 1)
+    rtetest.check(text.count("Albedo is 1.5") == 1, "back to the first value: reported again", text.count("Albedo is 1.5"), 1)
+    scene.Dimensions = [12, 12, 9]
+    text = ask_often(init, 1)
+    rtetest.check(text.count("Albedo is 1.5") == 1, "the input changed: reported again", text.count("Albedo is 1.5"), 1)
+    Delete(init)
+    Delete(scene)
+
 # the session still works
 scene = RTEScene(Dimensions=[12, 12, 8])
 init = RTEInitialApproximation(Input=scene, ExtinctionArray=["POINTS", "Extinction"], LightPosition=[6.0, 6.0, 4.0])
