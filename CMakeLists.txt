@@ -37,6 +37,33 @@ if (RTE_BUILD_PLUGIN)
     LIBRARY_SUBDIRECTORY "paraview-${ParaView_VERSION_MAJOR}.${ParaView_VERSION_MINOR}/plugins"
     PLUGINS_FILE_NAME "rte.plugins.xml"
     PLUGINS ${plugins})
+
+  # The VTK filters for plain VTK Python (vtkmodules, no paraview.simple): the package rtevtk,
+  # e.g. `from rtevtk.RadiativeTransferFilters import vtkRTEFCCIteration` with the build's
+  # lib/rte-python on PYTHONPATH (Testing: Plugin.PlainVTK).
+  option(RTE_WRAP_PYTHON "Wrap the VTK filters for plain VTK Python" ON)
+  if (RTE_WRAP_PYTHON)
+    # the Python ParaView's VTK was built for (Debian's, not one earlier on PATH)
+    if (NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+      set(Python3_EXECUTABLE /usr/bin/python3)
+    endif ()
+    find_package(Python3 3.11 EXACT COMPONENTS Interpreter Development.Module REQUIRED)
+    if (NOT COMMAND vtk_module_wrap_python)
+      include("${ParaView_DIR}/vtk/vtkModuleWrapPython.cmake")
+    endif ()
+    vtk_module_wrap_python(
+      MODULES RadiativeTransfer::Filters
+      TARGET RadiativeTransfer::Python
+      WRAPPED_MODULES rte_python_modules
+      BUILD_STATIC OFF
+      INSTALL_HEADERS OFF
+      PYTHON_PACKAGE "rtevtk"
+      MODULE_DESTINATION "${CMAKE_INSTALL_LIBDIR}/rte-python"
+      LIBRARY_DESTINATION "${CMAKE_INSTALL_LIBDIR}"
+      CMAKE_DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/rte")
+    file(WRITE "${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}/rte-python/rtevtk/__init__.py"
+      "\"\"\"The radiative-transfer VTK filters (RadiativeTransferFilters) for plain VTK Python.\"\"\"\n")
+  endif ()
 endif ()
 
 if (BUILD_TESTING)

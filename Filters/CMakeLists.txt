@@ -1,4 +1,6 @@
 # The VTK layer: thin adapters that convert vtkImageData to the core's types (Kernels/) and back.
+# VTK only (no ParaView): ParaView's IceT compositing comes in through vtkRTEImageCompositor.h
+# from the plugin's Compositing module.
 set(classes
   vtkRTEInitialApproximation
   vtkRTEFCCIteration
@@ -8,5 +10,6 @@ set(classes
 vtk_module_add_module(RadiativeTransfer::Filters
   CLASSES ${classes}
   SOURCES vtkRTEAdapter.cxx vtkRTEParallel.cxx vtkRTECompositing.cxx
+  HEADERS vtkRTEImageCompositor.h
   PRIVATE_HEADERS vtkRTEAdapter.h vtkRTEParallel.h vtkRTECompositing.h)
-vtk_module_link(RadiativeTransfer::Filters PRIVATE RTE::Kernels ParaView::icet)
+vtk_module_link(RadiativeTransfer::Filters PRIVATE RTE::Kernels)

@@ -1,10 +1,6 @@
 #include "vtkRTECompositing.h"
 
-#include "vtkIceTContext.h"
-#include "vtkMPIController.h"
-#include "vtkNew.h"
-
-#include <IceT.h>
+#include "vtkMultiProcessController.h"
 
 #include <algorithm>
 #include <cmath>
@@ -37,6 +33,24 @@ std::vector<int> SlabVisibilityOrder(const std::vector<float>& zLo, const std::v
   return order;
 }
 
+namespace
+{
+ImageCompositor registeredCompositor = nullptr;
+const char* registeredName = "VTK gather";
+constexpr int kTagImage = 58231;
+} // namespace
+
+void SetImageCompositor(ImageCompositor compositor, const char* name)
+{
+  registeredCompositor = compositor;
+  registeredName = compositor && name ? name : "VTK gather";
+}
+
+const char* ImageCompositorName()
+{
+  return registeredName;
+}
+
 bool CompositeImages(const Parallel& parallel, const std::vector<int>& order, int width,
                      int height, std::vector<float>& radiance, std::vector<float>& opacity,
                      std::string& message)
@@ -45,55 +59,72 @@ bool CompositeImages(const Parallel& parallel, const std::vector<int>& order, in
   {
     return true;
   }
-  if (!vtkMPIController::SafeDownCast(parallel.controller))
+  if (registeredCompositor)
   {
-    message = "image compositing needs an MPI controller";
-    return false;
+    return registeredCompositor(
+      parallel.controller, order, width, height, radiance, opacity, message);
+  }
+  return GatherCompositeImages(parallel, order, width, height, radiance, opacity, message);
+}
+
+bool GatherCompositeImages(const Parallel& parallel, const std::vector<int>& order, int width,
+                           int height, std::vector<float>& radiance, std::vector<float>& opacity,
+                           std::string& message)
+{
+  if (!parallel.distributed)
+  {
+    return true;
   }
   const std::size_t pixels = static_cast<std::size_t>(width) * height;
-  std::vector<float> rgba(4 * pixels);
-  for (std::size_t i = 0; i < pixels; ++i)
+  if (static_cast<int>(order.size()) != parallel.size || radiance.size() != pixels ||
+    opacity.size() != pixels)
   {
-    rgba[4 * i] = radiance[i];
-    rgba[4 * i + 1] = radiance[i];
-    rgba[4 * i + 2] = radiance[i];
-    rgba[4 * i + 3] = opacity[i];
+    message = "image compositing: " + std::to_string(order.size()) + " ranks in the order for " +
+      std::to_string(parallel.size) + " ranks, or an image of the wrong size";
+    return false;
   }
-  vtkNew<vtkIceTContext> context;
-  context->SetController(parallel.controller);
-  context->MakeCurrent();
-  icetResetTiles();
-  icetAddTile(0, 0, width, height, 0);
-  icetSetColorFormat(ICET_IMAGE_COLOR_RGBA_FLOAT);
-  icetSetDepthFormat(ICET_IMAGE_DEPTH_NONE);
-  icetCompositeMode(ICET_COMPOSITE_MODE_BLEND);
-  icetEnable(ICET_ORDERED_COMPOSITE);
-  std::vector<IceTInt> ranks(order.begin(), order.end());
-  icetCompositeOrder(ranks.data());
-  icetStrategy(ICET_STRATEGY_REDUCE);
-  icetSingleImageStrategy(ICET_SINGLE_IMAGE_STRATEGY_AUTOMATIC);
-  icetDisable(ICET_FLOATING_VIEWPORT);
-  const IceTInt viewport[4] = { 0, 0, width, height };
-  const IceTDouble identity[16] = { 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1 };
-  const IceTFloat background[4] = { 0.0f, 0.0f, 0.0f, 0.0f };
-  IceTImage image =
-    icetCompositeImage(rgba.data(), nullptr, viewport, identity, identity, background);
-  if (parallel.rank == 0)
+  // one buffer per rank image: radiance then opacity (premultiplied)
+  std::vector<float> mine(2 * pixels);
+  std::copy(radiance.begin(), radiance.end(), mine.begin());
+  std::copy(opacity.begin(), opacity.end(), mine.begin() + static_cast<std::ptrdiff_t>(pixels));
+  const vtkIdType length = static_cast<vtkIdType>(mine.size());
+  if (parallel.rank != 0)
   {
-    if (icetImageIsNull(image) || icetImageGetWidth(image) != width ||
-      icetImageGetHeight(image) != height)
+    if (!parallel.controller->Send(mine.data(), length, 0, kTagImage))
     {
-      message = "IceT returned no image";
+      message = "image compositing: rank " + std::to_string(parallel.rank) +
+        " could not send its image to rank 0";
       return false;
     }
-    const IceTFloat* c = icetImageGetColorcf(image);
+    return true;
+  }
+  // rank 0: front to back, "over" with premultiplied radiance
+  std::vector<float> accRadiance(pixels, 0.0f), accOpacity(pixels, 0.0f), other(2 * pixels);
+  bool ok = true;
+  for (int r : order)
+  {
+    const float* img = mine.data();
+    if (r != 0)
+    {
+      if (!parallel.controller->Receive(other.data(), length, r, kTagImage))
+      {
+        message = "image compositing: rank 0 could not receive the image of rank " +
+          std::to_string(r);
+        ok = false; // keep receiving the others' images, so that no rank is left sending
+        continue;
+      }
+      img = other.data();
+    }
     for (std::size_t i = 0; i < pixels; ++i)
     {
-      radiance[i] = c[4 * i];
-      opacity[i] = c[4 * i + 3];
+      const float t = 1.0f - accOpacity[i];
+      accRadiance[i] += t * img[i];
+      accOpacity[i] += t * img[pixels + i];
     }
   }
-  return true;
+  radiance.swap(accRadiance);
+  opacity.swap(accOpacity);
+  return ok;
 }
 
 } // namespace rtevtk

@@ -279,6 +279,8 @@ int vtkRTEVolumeRender::RequestData(
   rtevtk::SetFieldString(fd, "RenderedEffects", includeMedia ? "direct + single scattering + media term"
       : "direct + single scattering (no media term)");
   rtevtk::SetFieldValue(fd, "NumberOfRanks", slab.parallel.size);
+  if (slab.parallel.distributed)
+    rtevtk::SetFieldString(fd, "ImageCompositor", rtevtk::ImageCompositorName());
   rtevtk::SetFieldValue(fd, "VolumeRenderSeconds",
     std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   rtevtk::ClearReport(this);

@@ -109,6 +109,19 @@ add_test(NAME Distributed.Slabs
 set_tests_properties(Distributed.Slabs PROPERTIES TIMEOUT 1200 LABELS "distributed"
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 
+# The filters from plain VTK Python (no paraview.simple, no plugin), 1 process and mpirun -np 2,
+# against the plugin's pipeline (pvbatch, 1 and 2 ranks: IceT against the VTK-only compositor)
+if (RTE_WRAP_PYTHON)
+  add_test(NAME Plugin.PlainVTK
+    COMMAND "${RTE_SYSTEM_PYTHON}" "${rte_python_dir}/test_plain_vtk.py"
+            --rte-python "${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}/rte-python"
+            --plugin "$<TARGET_FILE:RadiativeTransfer>" --pvbatch "${RTE_PVBATCH}"
+            --mpiexec "${RTE_MPIEXEC}" --work "${rte_work_dir}"
+    WORKING_DIRECTORY "${rte_work_dir}")
+  set_tests_properties(Plugin.PlainVTK PROPERTIES TIMEOUT 600 LABELS "distributed;plugin"
+    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+endif ()
+
 # Fault injection under MPI: mpirun -np 2, 4 pvbatch with one rank's backend failing on purpose
 add_test(NAME Distributed.FaultInjection
   COMMAND "${RTE_SYSTEM_PYTHON}" "${rte_python_dir}/test_fault_injection.py"

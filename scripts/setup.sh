@@ -8,6 +8,8 @@ PACKAGES=(
   build-essential cmake git
   # ParaView 5.11 with its SDK and the -dev packages find_package(ParaView) needs
   paraview paraview-dev python3-paraview python3-numpy python3-matplotlib
+  # Python headers (the filters' plain-VTK Python module) and mpi4py (its MPI test)
+  libpython3-dev python3-mpi4py
   qtbase5-dev qttools5-dev libqt5svg5-dev qtxmlpatterns5-dev-tools libqt5x11extras5-dev
   libqt5opengl5-dev
   libopenmpi-dev openmpi-bin libhdf5-openmpi-dev libhdf5-dev libnetcdf-dev libcgns-dev

@@ -98,6 +98,8 @@ w.Write()
         render = RTEVolumeRender(Input=fcc, ImageResolution=[48, 40], ViewDirection=[float(c) for c in view.split()],
                                  Backend=args.backend)
         img = servermanager.Fetch(render)
+        c = img.GetFieldData().GetAbstractArray("ImageCompositor")
+        info["ImageCompositor"] = c.GetValue(0) if c is not None else None
         np.save(os.path.join(args.out, "image_%d.npy" % v), vtk_to_numpy(img.GetPointData().GetArray("Radiance")))
         Delete(render)
     with open(os.path.join(args.out, "run.json"), "w") as f:
