@@ -80,11 +80,11 @@
       </InputProperty>
       <StringVectorProperty name="ExtinctionArray" command="SetInputArrayToProcess"
                             number_of_elements="5" element_types="0 0 0 0 2" default_values="0">
-        <ArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array">
+        <RTEArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array" default_array="Extinction">
           <RequiredProperties>
             <Property name="Input" function="Input" />
           </RequiredProperties>
-        </ArrayListDomain>
+        </RTEArrayListDomain>
         <Documentation>
           The extinction coefficient sigma_t in 1/world unit (times DensityScale). Point arrays
           put the solver lattice on the image points, cell arrays on the cell centres; the
@@ -96,16 +96,20 @@
         <Documentation>Multiplies the extinction array (for example to turn a density field into sigma_t).</Documentation>
       </DoubleVectorProperty>
       <IntVectorProperty name="UseAlbedoArray" command="SetUseAlbedoArray" number_of_elements="1" default_values="0">
-        <BooleanDomain name="bool" />
-        <Documentation>Take the albedo from AlbedoArray instead of the constant Albedo.</Documentation>
-      </IntVectorProperty>
-      <StringVectorProperty name="AlbedoArray" command="SetInputArrayToProcess"
-                            number_of_elements="5" element_types="0 0 0 0 2" default_values="1">
-        <ArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array">
+        <RTEArrayPresentDomain name="bool" array="Albedo">
           <RequiredProperties>
             <Property name="Input" function="Input" />
           </RequiredProperties>
-        </ArrayListDomain>
+        </RTEArrayPresentDomain>
+        <Documentation>Take the albedo from AlbedoArray instead of the constant Albedo. On by default when the input has an array named Albedo (which AlbedoArray then selects).</Documentation>
+      </IntVectorProperty>
+      <StringVectorProperty name="AlbedoArray" command="SetInputArrayToProcess"
+                            number_of_elements="5" element_types="0 0 0 0 2" default_values="1">
+        <RTEArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array" default_array="Albedo">
+          <RequiredProperties>
+            <Property name="Input" function="Input" />
+          </RequiredProperties>
+        </RTEArrayListDomain>
         <Documentation>Single-scattering albedo a = sigma_s / sigma_t in [0, 1], with the association of the extinction array.</Documentation>
         <Hints><PropertyWidgetDecorator type="GenericDecorator" mode="visibility" property="UseAlbedoArray" value="1" /></Hints>
       </StringVectorProperty>
@@ -115,16 +119,20 @@
         <Hints><PropertyWidgetDecorator type="GenericDecorator" mode="visibility" property="UseAlbedoArray" value="0" /></Hints>
       </DoubleVectorProperty>
       <IntVectorProperty name="UseAnisotropyArray" command="SetUseAnisotropyArray" number_of_elements="1" default_values="0">
-        <BooleanDomain name="bool" />
-        <Documentation>Take the Henyey-Greenstein anisotropy from AnisotropyArray instead of the constant Anisotropy.</Documentation>
-      </IntVectorProperty>
-      <StringVectorProperty name="AnisotropyArray" command="SetInputArrayToProcess"
-                            number_of_elements="5" element_types="0 0 0 0 2" default_values="2">
-        <ArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array">
+        <RTEArrayPresentDomain name="bool" array="Anisotropy">
           <RequiredProperties>
             <Property name="Input" function="Input" />
           </RequiredProperties>
-        </ArrayListDomain>
+        </RTEArrayPresentDomain>
+        <Documentation>Take the Henyey-Greenstein anisotropy from AnisotropyArray instead of the constant Anisotropy. On by default when the input has an array named Anisotropy (which AnisotropyArray then selects).</Documentation>
+      </IntVectorProperty>
+      <StringVectorProperty name="AnisotropyArray" command="SetInputArrayToProcess"
+                            number_of_elements="5" element_types="0 0 0 0 2" default_values="2">
+        <RTEArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array" default_array="Anisotropy">
+          <RequiredProperties>
+            <Property name="Input" function="Input" />
+          </RequiredProperties>
+        </RTEArrayListDomain>
         <Documentation>Henyey-Greenstein mean cosine g with |g| &lt; 1, with the association of the extinction array.</Documentation>
         <Hints><PropertyWidgetDecorator type="GenericDecorator" mode="visibility" property="UseAnisotropyArray" value="1" /></Hints>
       </StringVectorProperty>
@@ -142,16 +150,26 @@
         <Documentation>Use the main light (LightPosition, LightPower). Off: only the AdditionalLights (at least one light is needed).</Documentation>
       </IntVectorProperty>
       <DoubleVectorProperty name="LightPosition" command="SetLightPosition" number_of_elements="3" default_values="0 0 0">
+        <RTEFieldValueDomain name="input_suggestion" array="SuggestedLightPosition">
+          <RequiredProperties>
+            <Property name="Input" function="Input" />
+          </RequiredProperties>
+        </RTEFieldValueDomain>
         <BoundsDomain name="range" default_mode="mid">
           <RequiredProperties>
             <Property name="Input" function="Input" />
           </RequiredProperties>
         </BoundsDomain>
-        <Documentation>Position of the main isotropic point light in world coordinates (inside or outside the volume). Defaults to the centre of the input.</Documentation>
+        <Documentation>Position of the main isotropic point light in world coordinates (inside or outside the volume). Defaults to the input's SuggestedLightPosition field value (RTE Scene sets one) when the input carries it, else to the centre of the input (defaults from the input need its data: always in the GUI; in pvbatch once the input has been updated, else 0 0 0).</Documentation>
       </DoubleVectorProperty>
       <DoubleVectorProperty name="LightPower" command="SetLightPower" number_of_elements="1" default_values="1.0">
+        <RTEFieldValueDomain name="input_suggestion" array="SuggestedLightPower">
+          <RequiredProperties>
+            <Property name="Input" function="Input" />
+          </RequiredProperties>
+        </RTEFieldValueDomain>
         <DoubleRangeDomain name="range" min="0" />
-        <Documentation>Power P of the main light (its radiant intensity is P / 4 pi). Fluences are in the same power unit per world unit squared.</Documentation>
+        <Documentation>Power P of the main light (its radiant intensity is P / 4 pi). Fluences are in the same power unit per world unit squared. Defaults to the input's SuggestedLightPower field value when it carries one, else 1.</Documentation>
       </DoubleVectorProperty>
       <DoubleVectorProperty name="AdditionalLights" command="AddAdditionalLight" clean_command="RemoveAllAdditionalLights"
                             repeat_command="1" number_of_elements_per_command="4" number_of_elements="0" use_index="0"

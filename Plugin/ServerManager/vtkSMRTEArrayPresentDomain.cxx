@@ -1,0 +1,44 @@
+#include "vtkSMRTEArrayPresentDomain.h"
+
+#include "vtkDataObject.h"
+#include "vtkObjectFactory.h"
+#include "vtkPVArrayInformation.h"
+#include "vtkPVDataInformation.h"
+#include "vtkPVDataSetAttributesInformation.h"
+#include "vtkPVXMLElement.h"
+#include "vtkSMPropertyHelper.h"
+#include "vtkSMVectorProperty.h"
+
+vtkStandardNewMacro(vtkSMRTEArrayPresentDomain);
+
+namespace
+{
+std::string Attribute(vtkPVXMLElement* element, const char* name)
+{
+  const char* value = element->GetAttribute(name);
+  return value ? value : "";
+}
+} // namespace
+
+int vtkSMRTEArrayPresentDomain::ReadXMLAttributes(
+  vtkSMProperty* property, vtkPVXMLElement* element)
+{
+  this->Array = Attribute(element, "array");
+  return this->Superclass::ReadXMLAttributes(property, element);
+}
+
+int vtkSMRTEArrayPresentDomain::SetDefaultValues(vtkSMProperty* property, bool useUncheckedValues)
+{
+  vtkPVDataInformation* info = this->GetInputDataInformation("Input");
+  if (!info || info->GetNumberOfPoints() == 0 || this->Array.empty())
+  {
+    return 0; // nothing known about the input yet: the XML default
+  }
+  const bool present =
+    info->GetPointDataInformation()->GetArrayInformation(this->Array.c_str()) ||
+    info->GetCellDataInformation()->GetArrayInformation(this->Array.c_str());
+  vtkSMPropertyHelper helper(property);
+  helper.SetUseUnchecked(useUncheckedValues);
+  helper.Set(present ? 1 : 0);
+  return 1;
+}

@@ -1,0 +1,44 @@
+/**
+ * @class vtkSMRTEArrayPresentDomain
+ * @brief Domains that take a filter's defaults from its input's data (GUI, and pvbatch once the
+ * input has been updated): ParaView calls a property's domains in order and keeps the first
+ * default one gives, so each of these falls back to the domains after it (or the XML default)
+ * when the input lacks what it looks for.
+ *
+ * - vtkSMRTEArrayListDomain (`<RTEArrayListDomain default_array="Albedo" ...>`): an
+ *   ArrayListDomain that selects the array of that name when the input has one.
+ * - vtkSMRTEArrayPresentDomain (`<RTEArrayPresentDomain array="Albedo">`): a boolean that
+ *   defaults to on when the input has a point or cell array of that name (UseAlbedoArray).
+ * - vtkSMRTEFieldValueDomain (`<RTEFieldValueDomain array="SuggestedLightPosition">`): the
+ *   values of a one-tuple field-data array of the input with as many components as the
+ *   property has elements (LightPosition, LightPower from RTE Scene's suggestions).
+ * ParaView tries a property's domains in the order of their names: name these before the
+ * fallback ("input_suggestion" sorts before a BoundsDomain "range").
+ */
+#ifndef vtkSMRTEArrayPresentDomain_h
+#define vtkSMRTEArrayPresentDomain_h
+
+#include "RadiativeTransferServerManagerModule.h"
+#include "vtkSMBooleanDomain.h"
+
+#include <string>
+
+class RADIATIVETRANSFERSERVERMANAGER_EXPORT vtkSMRTEArrayPresentDomain : public vtkSMBooleanDomain
+{
+public:
+  static vtkSMRTEArrayPresentDomain* New();
+  vtkTypeMacro(vtkSMRTEArrayPresentDomain, vtkSMBooleanDomain);
+  int SetDefaultValues(vtkSMProperty* property, bool useUncheckedValues) override;
+
+protected:
+  vtkSMRTEArrayPresentDomain() = default;
+  ~vtkSMRTEArrayPresentDomain() override = default;
+  int ReadXMLAttributes(vtkSMProperty* property, vtkPVXMLElement* element) override;
+
+private:
+  vtkSMRTEArrayPresentDomain(const vtkSMRTEArrayPresentDomain&) = delete;
+  void operator=(const vtkSMRTEArrayPresentDomain&) = delete;
+  std::string Array;
+};
+
+#endif

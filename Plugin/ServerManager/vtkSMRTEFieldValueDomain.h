@@ -1,0 +1,45 @@
+/**
+ * @class vtkSMRTEFieldValueDomain
+ * @brief Domains that take a filter's defaults from its input's data (GUI, and pvbatch once the
+ * input has been updated): ParaView calls a property's domains in order and keeps the first
+ * default one gives, so each of these falls back to the domains after it (or the XML default)
+ * when the input lacks what it looks for.
+ *
+ * - vtkSMRTEArrayListDomain (`<RTEArrayListDomain default_array="Albedo" ...>`): an
+ *   ArrayListDomain that selects the array of that name when the input has one.
+ * - vtkSMRTEArrayPresentDomain (`<RTEArrayPresentDomain array="Albedo">`): a boolean that
+ *   defaults to on when the input has a point or cell array of that name (UseAlbedoArray).
+ * - vtkSMRTEFieldValueDomain (`<RTEFieldValueDomain array="SuggestedLightPosition">`): the
+ *   values of a one-tuple field-data array of the input with as many components as the
+ *   property has elements (LightPosition, LightPower from RTE Scene's suggestions).
+ * ParaView tries a property's domains in the order of their names: name these before the
+ * fallback ("input_suggestion" sorts before a BoundsDomain "range").
+ */
+#ifndef vtkSMRTEFieldValueDomain_h
+#define vtkSMRTEFieldValueDomain_h
+
+#include "RadiativeTransferServerManagerModule.h"
+#include "vtkSMDomain.h"
+
+#include <string>
+
+class RADIATIVETRANSFERSERVERMANAGER_EXPORT vtkSMRTEFieldValueDomain : public vtkSMDomain
+{
+public:
+  static vtkSMRTEFieldValueDomain* New();
+  vtkTypeMacro(vtkSMRTEFieldValueDomain, vtkSMDomain);
+  int IsInDomain(vtkSMProperty*) override { return IN_DOMAIN; }
+  int SetDefaultValues(vtkSMProperty* property, bool useUncheckedValues) override;
+
+protected:
+  vtkSMRTEFieldValueDomain() = default;
+  ~vtkSMRTEFieldValueDomain() override = default;
+  int ReadXMLAttributes(vtkSMProperty* property, vtkPVXMLElement* element) override;
+
+private:
+  vtkSMRTEFieldValueDomain(const vtkSMRTEFieldValueDomain&) = delete;
+  void operator=(const vtkSMRTEFieldValueDomain&) = delete;
+  std::string Array;
+};
+
+#endif
