@@ -94,6 +94,23 @@ def run(ns, status):
     if missing:
         raise AssertionError("the plugin's filters are not available: %s" % missing)
 
+    # the GUI's defaults for a filter made on an applied RTE Scene: the named arrays and the
+    # scene's suggested light (Plugin/ServerManager's domains)
+    probe_scene = ns["RTEScene"](Scene="Cloud", Dimensions=[24, 20, 16])
+    probe_scene.UpdatePipeline()  # what Apply does
+    fd = servermanager.Fetch(probe_scene).GetFieldData()
+    suggested = list(fd.GetArray("SuggestedLightPosition").GetTuple3(0))
+    probe = ns["RTEInitialApproximation"](Input=probe_scene)
+    got = (list(probe.ExtinctionArray), int(probe.UseAlbedoArray), list(probe.AlbedoArray),
+           int(probe.UseAnisotropyArray), list(probe.AnisotropyArray),
+           [round(v, 9) for v in probe.LightPosition], probe.LightPower)
+    want = (["POINTS", "Extinction"], 1, ["POINTS", "Albedo"], 1, ["POINTS", "Anisotropy"],
+            [round(v, 9) for v in suggested], fd.GetArray("SuggestedLightPower").GetValue(0))
+    check(got == want, "GUI defaults on RTE Scene: named arrays used, the suggested light", got, want)
+    from paraview.simple import Delete
+    Delete(probe)
+    Delete(probe_scene)
+
     w, h = RESOLUTION
     scene = ns["RTEScene"](Scene="Cloud", Dimensions=[48, 48, 24])
     init = ns["RTEInitialApproximation"](Input=scene, ExtinctionArray=["POINTS", "Extinction"],

@@ -1,7 +1,10 @@
 """Input conventions: cell arrays put the lattice on the cell centres (checked against the pure
 absorber's closed form there), several lights superpose (the solution for two lights is the sum
-of the two single-light solutions; the problem is linear), and DensityScale multiplies the
-extinction array."""
+of the two single-light solutions; the problem is linear), DensityScale multiplies the
+extinction array, and the defaults come from the input's data once it has been updated (as the
+GUI's Apply does): the arrays named Extinction, Albedo, Anisotropy selected and used, the main
+light at the input's SuggestedLightPosition with its SuggestedLightPower; without them, the
+bounds' centre and the XML defaults."""
 import numpy as np
 from paraview.simple import *  # noqa: F401,F403
 import rtetest
@@ -53,4 +56,29 @@ d1 = rtetest.point_array(rtetest.fetch(s1), "MediumExtinction")
 d0 = rtetest.point_array(rtetest.fetch(cloud), "Extinction")
 rtetest.check(np.allclose(d1, 2.0 * d0, rtol=1e-6), "DensityScale multiplies the extinction",
               "max rel dev %.1e" % (np.max(np.abs(d1 - 2 * d0)) / d0.max()), "1e-6")
+# --- defaults from the data (the three domains of Plugin/ServerManager)
+scene = RTEScene(Scene="Cloud", Dimensions=[24, 20, 16])
+scene.UpdatePipeline()  # what the GUI's Apply does before the next filter is made
+fd = rtetest.fetch(scene).GetFieldData()
+suggested = list(fd.GetArray("SuggestedLightPosition").GetTuple3(0))
+power = fd.GetArray("SuggestedLightPower").GetValue(0)
+init = RTEInitialApproximation(Input=scene)
+got = (list(init.ExtinctionArray), int(init.UseAlbedoArray), list(init.AlbedoArray),
+       int(init.UseAnisotropyArray), list(init.AnisotropyArray))
+want = (["POINTS", "Extinction"], 1, ["POINTS", "Albedo"], 1, ["POINTS", "Anisotropy"])
+rtetest.check(got == want, "defaults from the data: the named arrays, selected and used", got, want)
+rtetest.check(np.allclose(list(init.LightPosition), suggested) and abs(init.LightPower - power) <= 1e-12 * power,
+              "defaults from the data: the main light at SuggestedLightPosition, SuggestedLightPower",
+              (list(init.LightPosition), init.LightPower), (suggested, power))
+Delete(init)
+# an input without those: Extinction by name only, the constants, the light at the centre
+cube = RTEScene(Scene="Homogeneous cube", Dimensions=[10, 12, 14])
+plain = PassArrays(Input=cube, PointDataArrays=["Extinction"])
+plain.UpdatePipeline()
+init = RTEInitialApproximation(Input=plain)
+got = (list(init.ExtinctionArray), int(init.UseAlbedoArray), int(init.UseAnisotropyArray),
+       list(init.LightPosition), init.LightPower)
+want = (["POINTS", "Extinction"], 0, 0, [4.5, 5.5, 6.5], 1.0)
+rtetest.check(got == want, "defaults without albedo, anisotropy and suggestions: constants, the centre",
+              got, want)
 rtetest.finish()
