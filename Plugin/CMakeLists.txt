@@ -4,6 +4,7 @@
 # paraview.plugin here is a link to the top-level one (see README).
 paraview_add_plugin(RadiativeTransfer
   REQUIRED_ON_SERVER
+  REQUIRED_ON_CLIENT
   VERSION "${PROJECT_VERSION}"
   MODULES RadiativeTransfer::Filters RadiativeTransfer::ServerManager
     RadiativeTransfer::Compositing

@@ -80,11 +80,16 @@
       </InputProperty>
       <StringVectorProperty name="ExtinctionArray" command="SetInputArrayToProcess"
                             number_of_elements="5" element_types="0 0 0 0 2" default_values="0">
-        <RTEArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array" default_array="Extinction">
+        <RTEArrayListDomain name="a_by_name" attribute_type="Scalars" input_domain_name="input_array" default_array="Extinction">
           <RequiredProperties>
             <Property name="Input" function="Input" />
           </RequiredProperties>
         </RTEArrayListDomain>
+        <ArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array">
+          <RequiredProperties>
+            <Property name="Input" function="Input" />
+          </RequiredProperties>
+        </ArrayListDomain>
         <Documentation>
           The extinction coefficient sigma_t in 1/world unit (times DensityScale). Point arrays
           put the solver lattice on the image points, cell arrays on the cell centres; the
@@ -96,20 +101,26 @@
         <Documentation>Multiplies the extinction array (for example to turn a density field into sigma_t).</Documentation>
       </DoubleVectorProperty>
       <IntVectorProperty name="UseAlbedoArray" command="SetUseAlbedoArray" number_of_elements="1" default_values="0">
-        <RTEArrayPresentDomain name="bool" array="Albedo">
+        <RTEArrayPresentDomain name="a_present" array="Albedo">
           <RequiredProperties>
             <Property name="Input" function="Input" />
           </RequiredProperties>
         </RTEArrayPresentDomain>
+        <BooleanDomain name="bool" />
         <Documentation>Take the albedo from AlbedoArray instead of the constant Albedo. On by default when the input has an array named Albedo (which AlbedoArray then selects).</Documentation>
       </IntVectorProperty>
       <StringVectorProperty name="AlbedoArray" command="SetInputArrayToProcess"
                             number_of_elements="5" element_types="0 0 0 0 2" default_values="1">
-        <RTEArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array" default_array="Albedo">
+        <RTEArrayListDomain name="a_by_name" attribute_type="Scalars" input_domain_name="input_array" default_array="Albedo">
           <RequiredProperties>
             <Property name="Input" function="Input" />
           </RequiredProperties>
         </RTEArrayListDomain>
+        <ArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array">
+          <RequiredProperties>
+            <Property name="Input" function="Input" />
+          </RequiredProperties>
+        </ArrayListDomain>
         <Documentation>Single-scattering albedo a = sigma_s / sigma_t in [0, 1], with the association of the extinction array.</Documentation>
         <Hints><PropertyWidgetDecorator type="GenericDecorator" mode="visibility" property="UseAlbedoArray" value="1" /></Hints>
       </StringVectorProperty>
@@ -119,20 +130,26 @@
         <Hints><PropertyWidgetDecorator type="GenericDecorator" mode="visibility" property="UseAlbedoArray" value="0" /></Hints>
       </DoubleVectorProperty>
       <IntVectorProperty name="UseAnisotropyArray" command="SetUseAnisotropyArray" number_of_elements="1" default_values="0">
-        <RTEArrayPresentDomain name="bool" array="Anisotropy">
+        <RTEArrayPresentDomain name="a_present" array="Anisotropy">
           <RequiredProperties>
             <Property name="Input" function="Input" />
           </RequiredProperties>
         </RTEArrayPresentDomain>
+        <BooleanDomain name="bool" />
         <Documentation>Take the Henyey-Greenstein anisotropy from AnisotropyArray instead of the constant Anisotropy. On by default when the input has an array named Anisotropy (which AnisotropyArray then selects).</Documentation>
       </IntVectorProperty>
       <StringVectorProperty name="AnisotropyArray" command="SetInputArrayToProcess"
                             number_of_elements="5" element_types="0 0 0 0 2" default_values="2">
-        <RTEArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array" default_array="Anisotropy">
+        <RTEArrayListDomain name="a_by_name" attribute_type="Scalars" input_domain_name="input_array" default_array="Anisotropy">
           <RequiredProperties>
             <Property name="Input" function="Input" />
           </RequiredProperties>
         </RTEArrayListDomain>
+        <ArrayListDomain name="array_list" attribute_type="Scalars" input_domain_name="input_array">
+          <RequiredProperties>
+            <Property name="Input" function="Input" />
+          </RequiredProperties>
+        </ArrayListDomain>
         <Documentation>Henyey-Greenstein mean cosine g with |g| &lt; 1, with the association of the extinction array.</Documentation>
         <Hints><PropertyWidgetDecorator type="GenericDecorator" mode="visibility" property="UseAnisotropyArray" value="1" /></Hints>
       </StringVectorProperty>

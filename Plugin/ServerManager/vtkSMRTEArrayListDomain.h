@@ -13,7 +13,10 @@
  *   values of a one-tuple field-data array of the input with as many components as the
  *   property has elements (LightPosition, LightPower from RTE Scene's suggestions).
  * ParaView tries a property's domains in the order of their names: name these before the
- * fallback ("input_suggestion" sorts before a BoundsDomain "range").
+ * fallback ("input_suggestion" sorts before a BoundsDomain "range"), and keep the standard
+ * domain beside them (an ArrayListDomain "array_list", a BooleanDomain "bool"): paraview.simple
+ * and the GUI find the property's kind through it, also where these classes are missing (a
+ * client that loaded the plugin on the server only: the defaults then come from the XML).
  */
 #ifndef vtkSMRTEArrayListDomain_h
 #define vtkSMRTEArrayListDomain_h

@@ -22,7 +22,10 @@ from checks import check, finish  # noqa: E402
 
 
 Connect("localhost", args.port)
+# on both sides, as the README says: the server runs the filters, the client holds the
+# server-manager domains that take the defaults from the data
 LoadPlugin(args.plugin, remote=True, ns=globals())
+LoadPlugin(args.plugin, remote=False, ns=globals())
 ranks = servermanager.ActiveConnection.GetNumberOfDataPartitions()
 check(ranks == args.expect_ranks, "server ranks", ranks, args.expect_ranks)
 
@@ -46,6 +49,17 @@ if args.fault:
     finish()
     sys.exit(0)
 
+# the data-driven defaults in a client/server session
+probe_scene = RTEScene(Scene="Cloud", Dimensions=[20, 20, 16])
+probe_scene.UpdatePipeline()
+probe = RTEInitialApproximation(Input=probe_scene)
+got = (list(probe.ExtinctionArray), int(probe.UseAlbedoArray), list(probe.AlbedoArray), probe.LightPower)
+check(got == (["POINTS", "Extinction"], 1, ["POINTS", "Albedo"], 1000.0),
+      "defaults from the data through pvserver (named arrays, suggested power)", got,
+      (["POINTS", "Extinction"], 1, ["POINTS", "Albedo"], 1000.0))
+Delete(probe)
+Delete(probe_scene)
+
 scene = RTEScene(Scene="Cloud", Dimensions=[20, 20, 16])
 init = RTEInitialApproximation(Input=scene, ExtinctionArray=["POINTS", "Extinction"],
                                UseAlbedoArray=1, AlbedoArray=["POINTS", "Albedo"],
@@ -61,6 +75,22 @@ nr = fd.GetArrayInformation("NumberOfRanks").GetComponentRange(0)[0]
 check(iters == 40 and nr == args.expect_ranks, "iterations and ranks of the run", (iters, nr), (40, args.expect_ranks))
 rng = fcc.PointData["TotalFluence"].GetRange()
 check(rng[0] >= 0 and rng[1] > 0, "total fluence range", rng, "[>= 0, > 0]")
+
+# the whole volume on the client (Examples/rte_fetch.py): Fetch alone gives rank 0's slab
+import os  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "Examples"))
+from rte_fetch import fetch_volume  # noqa: E402
+slab0 = servermanager.Fetch(fcc)
+check(slab0.GetNumberOfPoints() < 20 * 20 * 16, "Fetch alone: rank 0's slab only (ParaView's behaviour)",
+      slab0.GetNumberOfPoints(), "< %d" % (20 * 20 * 16))
+whole = fetch_volume(fcc, ["TotalFluence"])
+check(whole.GetDimensions() == (20, 20, 16), "fetch_volume: the whole extent, every point once",
+      whole.GetDimensions(), (20, 20, 16))
+from vtkmodules.util.numpy_support import vtk_to_numpy  # noqa: E402
+tf = vtk_to_numpy(whole.GetPointData().GetArray("TotalFluence"))
+lo, hi = rng
+check(abs(float(tf.min()) - lo) <= 1e-7 * hi and abs(float(tf.max()) - hi) <= 1e-7 * hi,
+      "fetch_volume: TotalFluence range equals the distributed solution's", (float(tf.min()), float(tf.max())), rng)
 
 render = RTEVolumeRender(Input=fcc, ImageResolution=[64, 48], Backend="CPU")
 img = servermanager.Fetch(render)
