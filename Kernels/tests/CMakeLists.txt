@@ -30,6 +30,11 @@ target_link_libraries(rte_test_diffusion PRIVATE rteKernels)
 add_test(NAME Kernels.Diffusion COMMAND rte_test_diffusion)
 set_tests_properties(Kernels.Diffusion PROPERTIES LABELS "kernels")
 
+add_executable(rte_test_thread_pool test_thread_pool.cpp)
+target_link_libraries(rte_test_thread_pool PRIVATE rteKernels)
+add_test(NAME Kernels.ThreadPool COMMAND rte_test_thread_pool)
+set_tests_properties(Kernels.ThreadPool PROPERTIES LABELS "kernels")
+
 add_executable(rte_test_collided test_collided.cpp)
 target_link_libraries(rte_test_collided PRIVATE rteKernels)
 add_test(NAME Kernels.Collided COMMAND rte_test_collided)

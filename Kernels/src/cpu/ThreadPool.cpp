@@ -36,7 +36,22 @@ void ThreadPool::RunChunks(int worker)
     }
     std::size_t begin = c * this->Grain;
     std::size_t end = begin + this->Grain < this->Count ? begin + this->Grain : this->Count;
-    (*this->Task)(begin, end, worker);
+    try
+    {
+      (*this->Task)(begin, end, worker);
+    }
+    catch (...)
+    {
+      // the first exception wins; no further chunks are handed out, and ParallelFor rethrows
+      // it on the calling thread once every thread has stopped
+      std::lock_guard<std::mutex> lock(this->Mutex);
+      if (!this->Error)
+      {
+        this->Error = std::current_exception();
+      }
+      this->NextChunk.store(chunks);
+      break;
+    }
   }
 }
 
@@ -86,6 +101,7 @@ void ThreadPool::ParallelFor(std::size_t n, std::size_t grain,
   }
   {
     std::lock_guard<std::mutex> lock(this->Mutex);
+    this->Error = nullptr;
     this->Task = &fn;
     this->Count = n;
     this->Grain = grain;
@@ -98,6 +114,13 @@ void ThreadPool::ParallelFor(std::size_t n, std::size_t grain,
   std::unique_lock<std::mutex> lock(this->Mutex);
   this->Done.wait(lock, [&] { return this->Active == 0; });
   this->Task = nullptr;
+  if (this->Error)
+  {
+    std::exception_ptr error = this->Error;
+    this->Error = nullptr;
+    lock.unlock();
+    std::rethrow_exception(error);
+  }
 }
 
 } // namespace rte

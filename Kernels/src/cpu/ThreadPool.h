@@ -2,12 +2,15 @@
 // calling thread taking part. Deterministic partition: chunk c always covers the same indices;
 // which thread runs a chunk is not fixed (chunks are handed out as threads come free), so a
 // reduction that must give the same bits every run sums per chunk and then in chunk order (the
-// residual of CpuBackend's sweep does).
+// residual of CpuBackend's sweep does). Exception-safe: an exception thrown by a chunk (on any
+// thread) stops the handing out of chunks and is rethrown by ParallelFor on the calling thread
+// once every thread has finished its chunk; the pool stays usable.
 #pragma once
 
 #include <atomic>
 #include <condition_variable>
 #include <cstddef>
+#include <exception>
 #include <functional>
 #include <mutex>
 #include <thread>
@@ -47,6 +50,7 @@ private:
   std::size_t Count = 0;
   std::size_t Grain = 1;
   std::atomic<std::size_t> NextChunk{ 0 };
+  std::exception_ptr Error;
 };
 
 } // namespace rte

@@ -57,12 +57,15 @@ __global__ void InitialKernel(long count, long offset, RteParams prm, const floa
 }
 
 // One thread per point of a row (x), rows of the owned layers in (y, z): no integer division.
-// With residual != nullptr the block sums its L1 change and magnitude into residual[0..1].
+// With partials != nullptr each block writes its L1 change and magnitude (summed in a fixed
+// order, in double) to partials[2 b], partials[2 b + 1], b its index among all the sweep's
+// blocks; ReduceResidualKernel adds them in a fixed order, so the residual has the same bits
+// every run (atomics would add the blocks in whatever order they finish).
 __global__ void __launch_bounds__(kBlock) IterateKernel(RteParams prm, const float* __restrict__ cur,
                               float* __restrict__ next, const float* __restrict__ source,
                               const float* __restrict__ extinction, const float* __restrict__ albedo,
                               const float* __restrict__ anisotropy,
-                              const float* __restrict__ phaseTable, double* residual,
+                              const float* __restrict__ phaseTable, double* partials,
                               int layerOffset)
 {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
@@ -74,7 +77,7 @@ __global__ void __launch_bounds__(kBlock) IterateKernel(RteParams prm, const flo
     rteIteratePointAt(i, j, k, prm, cur, next, source, extinction, albedo, anisotropy,
                       phaseTable, &change, &magnitude);
   }
-  if (residual)
+  if (partials)
   {
     for (int o = 16; o > 0; o >>= 1)
     {
@@ -98,9 +101,43 @@ __global__ void __launch_bounds__(kBlock) IterateKernel(RteParams prm, const flo
         c += warpChange[w];
         m += warpMagnitude[w];
       }
-      atomicAdd(&residual[0], c);
-      atomicAdd(&residual[1], m);
+      const long b = (static_cast<long>(layerOffset + blockIdx.z) * gridDim.y + blockIdx.y) *
+          gridDim.x + blockIdx.x;
+      partials[2 * b] = c;
+      partials[2 * b + 1] = m;
     }
+  }
+}
+
+// The sweep's residual from the blocks' partial sums: one block; thread t adds blocks t,
+// t + kReduceThreads, ... in that order, then a tree over the threads: a fixed order.
+constexpr int kReduceThreads = 1024;
+__global__ void __launch_bounds__(kReduceThreads) ReduceResidualKernel(const double* partials,
+                                                                       long blocks, double* out)
+{
+  __shared__ double change[kReduceThreads], magnitude[kReduceThreads];
+  double c = 0.0, m = 0.0;
+  for (long b = threadIdx.x; b < blocks; b += kReduceThreads)
+  {
+    c += partials[2 * b];
+    m += partials[2 * b + 1];
+  }
+  change[threadIdx.x] = c;
+  magnitude[threadIdx.x] = m;
+  __syncthreads();
+  for (int s = kReduceThreads / 2; s > 0; s >>= 1)
+  {
+    if (static_cast<int>(threadIdx.x) < s)
+    {
+      change[threadIdx.x] += change[threadIdx.x + s];
+      magnitude[threadIdx.x] += magnitude[threadIdx.x + s];
+    }
+    __syncthreads();
+  }
+  if (threadIdx.x == 0)
+  {
+    out[0] = change[0];
+    out[1] = magnitude[0];
   }
 }
 
@@ -515,6 +552,9 @@ public:
       st = Alloc(this->Phase, problem.phaseTable.size() * 4, problem.phaseTable.data(), "the phase table");
     if (st)
       st = Alloc(this->Residual, 2 * sizeof(double), nullptr, "the residual");
+    if (st)
+      st = Alloc(this->Partials, std::max<std::size_t>(1, this->SweepBlocks()) * 2 * sizeof(double),
+                 nullptr, "the residual's block sums");
     if (st && cudaMallocHost(reinterpret_cast<void**>(&this->HostResidual), 2 * sizeof(double)) != cudaSuccess)
     {
       (void)cudaGetLastError(); // pageable memory then (PageableResidual)
@@ -523,30 +563,41 @@ public:
     return st;
   }
 
+  // the sweep's thread blocks: rows of whole warps along x, several rows per block when the
+  // rows are short, one layer per grid z
+  void SweepShape(int& bx, int& by) const
+  {
+    bx = std::min(kBlock, (this->Params.lat.nx + 31) / 32 * 32);
+    by = kBlock / bx;
+  }
+  std::size_t SweepBlocks() const
+  {
+    const RteLattice& lat = this->Params.lat;
+    int bx = 0, by = 0;
+    this->SweepShape(bx, by);
+    return static_cast<std::size_t>((lat.nx + bx - 1) / bx) * ((lat.ny + by - 1) / by) *
+      static_cast<std::size_t>(std::max(0, lat.kEnd - lat.kBegin));
+  }
+
   Status Iterate(int count, ResidualNorms* residual) override
   {
     const RteLattice& lat = this->Params.lat;
     const int owned = lat.kEnd - lat.kBegin;
-    // rows of whole warps along x, several rows per block when the rows are short
-    const int bx = std::min(kBlock, (lat.nx + 31) / 32 * 32);
-    const int by = kBlock / bx;
+    int bx = 0, by = 0;
+    this->SweepShape(bx, by);
     const dim3 block(bx, by);
     // grid z is one layer per block, at most 65535 per launch: more layers take several launches
     constexpr int kMaxGridZ = 65535;
     for (int c = 0; c < count; ++c)
     {
       const bool want = residual && c == count - 1;
-      if (want)
-      {
-        RTE_CUDA_CHECK(cudaMemsetAsync(this->Residual.ptr, 0, 2 * sizeof(double)), "residual");
-      }
       for (int z0 = 0; owned > 0 && lat.nx > 0 && lat.ny > 0 && z0 < owned; z0 += kMaxGridZ)
       {
         const dim3 grid((lat.nx + bx - 1) / bx, (lat.ny + by - 1) / by,
           static_cast<unsigned>(std::min(kMaxGridZ, owned - z0)));
         IterateKernel<<<grid, block>>>(this->Params, this->Cur.f(), this->Next.f(),
           this->Source.f(), this->Extinction.f(), this->Albedo.f(), this->Anisotropy.f(),
-          this->Phase.f(), want ? static_cast<double*>(this->Residual.ptr) : nullptr, z0);
+          this->Phase.f(), want ? static_cast<double*>(this->Partials.ptr) : nullptr, z0);
         Status st = LaunchCheck("the iteration kernel");
         if (!st)
           return st;
@@ -554,6 +605,13 @@ public:
       std::swap(this->Cur.ptr, this->Next.ptr);
       if (want)
       {
+        const long blocks =
+          owned > 0 && lat.nx > 0 && lat.ny > 0 ? static_cast<long>(this->SweepBlocks()) : 0;
+        ReduceResidualKernel<<<1, kReduceThreads>>>(
+          static_cast<const double*>(this->Partials.ptr), blocks, static_cast<double*>(this->Residual.ptr));
+        Status rst = LaunchCheck("the residual reduction");
+        if (!rst)
+          return rst;
         // into pinned memory: a 16-byte read without the pageable staging copy
         double* r = this->HostResidual ? this->HostResidual : this->PageableResidual;
         RTE_CUDA_CHECK(cudaMemcpyAsync(r, this->Residual.ptr, 2 * sizeof(double), cudaMemcpyDeviceToHost),
@@ -608,6 +666,7 @@ private:
   RteParams Params;
   std::size_t Points, Layer;
   DeviceBuffer Cur, Next, Source, Extinction, Albedo, Anisotropy, Phase, Residual;
+  DeviceBuffer Partials; // the sweep's block sums of the residual (2 doubles per block)
   std::unique_ptr<CudaSynthetic> Synthetic;
   double* HostResidual = nullptr; // pinned
   double PageableResidual[2] = { 0.0, 0.0 };

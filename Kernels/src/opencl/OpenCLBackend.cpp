@@ -165,6 +165,15 @@ public:
     {
       buildOptions += " -cl-fp32-correctly-rounded-divide-sqrt";
     }
+    // the residual's work-group sums in double where the device has it (as the CPU and CUDA
+    // backends sum in double); float sums otherwise
+    cl_device_fp_config fp64 = 0;
+    clGetDeviceInfo(chosen, CL_DEVICE_DOUBLE_FP_CONFIG, sizeof(fp64), &fp64, nullptr);
+    this->ResidualFp64 = fp64 != 0;
+    if (this->ResidualFp64)
+    {
+      buildOptions += " -DRTE_RESIDUAL_FP64";
+    }
     e = clBuildProgram(this->Program, 1, &chosen, buildOptions.c_str(), nullptr, nullptr);
     if (e != CL_SUCCESS)
     {
@@ -276,6 +285,7 @@ public:
   bool IsCpu = false;
   cl_ulong GlobalMemory = 0, MaxAllocation = 0;
   std::size_t GroupSize = 64;
+  bool ResidualFp64 = false; // the residual's partial sums are doubles (else floats)
 };
 
 template <typename T>
@@ -557,9 +567,11 @@ public:
     this->Owned = static_cast<std::size_t>(this->Params.lat.kEnd - this->Params.lat.kBegin) * this->Layer;
     this->Groups = (this->Owned + this->CL.GroupSize - 1) / this->CL.GroupSize;
     if (st)
-      st = this->CL.Alloc(this->Partials, std::max<std::size_t>(1, this->Groups) * 2 * sizeof(float), nullptr, "the residual");
+      st = this->CL.Alloc(this->Partials, std::max<std::size_t>(1, this->Groups) * 2 * this->SumBytes(), nullptr, "the residual");
     return st;
   }
+
+  std::size_t SumBytes() const { return this->CL.ResidualFp64 ? sizeof(double) : sizeof(float); }
 
   Status Iterate(int count, ResidualNorms* residual) override
   {
@@ -583,7 +595,7 @@ public:
         e |= Arg(k, 9, this->Phase.mem);
         e |= Arg(k, 10, want);
         e |= Arg(k, 11, this->Partials.mem);
-        e |= clSetKernelArg(k, 12, 2 * this->CL.GroupSize * sizeof(float), nullptr);
+        e |= clSetKernelArg(k, 12, 2 * this->CL.GroupSize * this->SumBytes(), nullptr);
         if (e != CL_SUCCESS)
           return Status::Error(ErrorCode::BackendError, "setting the iteration kernel's arguments failed");
         // queued without waiting: the blocking read of the residual (or of a layer, or the
@@ -598,8 +610,19 @@ public:
         residual->change = residual->magnitude = 0.0;
         if (this->Owned > 0)
         {
-          std::vector<float> partials(2 * this->Groups);
-          Status st = this->CL.Read(this->Partials, 0, partials.size() * sizeof(float), partials.data());
+          // the groups' sums added in group order: the same bits every run on one device
+          std::vector<double> partials(2 * this->Groups);
+          Status st;
+          if (this->CL.ResidualFp64)
+          {
+            st = this->CL.Read(this->Partials, 0, partials.size() * sizeof(double), partials.data());
+          }
+          else
+          {
+            std::vector<float> f(2 * this->Groups);
+            st = this->CL.Read(this->Partials, 0, f.size() * sizeof(float), f.data());
+            std::copy(f.begin(), f.end(), partials.begin());
+          }
           if (!st)
             return st;
           for (std::size_t g = 0; g < this->Groups; ++g)

@@ -21,14 +21,24 @@ __kernel void rteInitialApproximationKernel(long count, long offset, RteParams p
                             phaseTable, direct, depth, source, guess);
 }
 
+/* The residual's partial sums: double where the device has it (the host passes
+ * -DRTE_RESIDUAL_FP64), as the CPU and CUDA backends sum in double. */
+#ifdef RTE_RESIDUAL_FP64
+#pragma OPENCL EXTENSION cl_khr_fp64 : enable
+typedef double RteSum;
+#else
+typedef float RteSum;
+#endif
+
 /* One Jacobi sweep over `count` points starting at storage index `offset` (the owned layers).
- * With wantResidual, each work group writes the sums of its L1 change and magnitude. */
+ * With wantResidual, each work group writes the sums of its L1 change and magnitude (a fixed
+ * tree order: the same bits every run). */
 __kernel void rteIterateKernel(long count, long offset, RteParams prm, __global const float* cur,
                                __global float* next, __global const float* source,
                                __global const float* extinction, __global const float* albedo,
                                __global const float* anisotropy, __constant float* phaseTable,
-                               int wantResidual, __global float* partials,
-                               __local float* scratch)
+                               int wantResidual, __global RteSum* partials,
+                               __local RteSum* scratch)
 {
   long gid = get_global_id(0);
   int lid = get_local_id(0);
