@@ -120,6 +120,7 @@ protected:
 
 private:
   struct Cache;
+  struct Run; // RequestData's steps (vtkRTEFCCIteration.cxx)
   Cache* Previous;
   vtkRTEFCCIteration(const vtkRTEFCCIteration&) = delete;
   void operator=(const vtkRTEFCCIteration&) = delete;
