@@ -536,17 +536,12 @@ int vtkRTEFCCIteration::RequestData(
   }
   run.Output->ShallowCopy(run.Input);
   bool ok = run.ReadLimits() && run.ReadSolution();
-  if (!rtevtk::AgreeAll(run.Slab.parallel, ok))
+  if (!rtevtk::AgreeOrReportInputError(this, run.Slab.parallel, ok, run.Message))
   {
-    // a bad input or property: the same unchanged request fails the same way, reported once
-    const std::string text = rtevtk::FailureMessage(run.Slab.parallel, ok, run.Message);
-    if (rtevtk::FirstReport(this, text))
-      vtkErrorMacro(<< text);
     run.Output->Initialize();
     return 0;
   }
-  if (this->Backend != 0 && run.Backend->Kind() != static_cast<rte::BackendKind>(this->Backend))
-    vtkWarningMacro(<< run.BackendNote);
+  rtevtk::WarnIfBackendDiffers(this, this->Backend, *run.Backend, run.BackendNote);
   run.ReadOptionsAndEffects();
   run.ChooseStart();
   const rte::Status st = run.Solve();

@@ -350,102 +350,120 @@ bool vtkRTEInitialApproximation::BuildScene(vtkImageData* input, vtkInformationV
   return true;
 }
 
-int vtkRTEInitialApproximation::RequestData(
-  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+// One RequestData, as named steps over the state they share: the scene on this rank's slab,
+// the Accuracy preset, the effects to simulate, the problem and the backend; the stage; the
+// outputs.
+struct vtkRTEInitialApproximation::Run
 {
-  const rtevtk::InterruptScope interrupt; // Ctrl-C stops this stage (vtkRTEAdapter.h)
-  vtkImageData* input = vtkImageData::GetData(inputVector[0]);
-  vtkImageData* output = vtkImageData::GetData(outputVector);
-  if (!input || !output)
-  {
-    vtkErrorMacro("InitialApproximation needs image data (vtkImageData) as input.");
-    return 0;
-  }
-  const auto t0 = std::chrono::steady_clock::now();
-  vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
-  vtkInformation* outInfo = outputVector->GetInformationObject(0);
+  vtkRTEInitialApproximation* F;
+  vtkImageData* Input;
+  vtkImageData* Output;
+  vtkInformationVector** InputVector;
+  vtkInformationVector* OutputVector;
+  std::chrono::steady_clock::time_point T0 = std::chrono::steady_clock::now();
+
+  std::string Message;
+  rtevtk::SlabContext Slab;
+  rte::Scene Scene;
+  rtevtk::Association Assoc = rtevtk::Association::Points;
+  double Refinement = 1.0;
+  rte::AccuracyPreset Preset;
+  rte::EffectsDecision Effects;
+  double MultipleEstimate = -1.0;
+  rte::Problem Problem;
+  std::unique_ptr<rte::Backend> Backend;
+  std::string BackendNote;
+  double Thickest = 0.0;
+  rte::InitialApproximationOptions Options;
+  rte::InitialApproximationResult Result;
 
   // 1. the part of the lattice this rank holds, and the scene on it
-  std::string message;
-  rtevtk::SlabContext slab;
-  rte::Scene scene;
-  int association = vtkDataObject::FIELD_ASSOCIATION_POINTS;
-  output->ShallowCopy(input);
-  bool ok = rtevtk::MakeSlabContext(inInfo, outInfo, SelectedAssociation(this), slab, message);
-  ok = ok && rtevtk::CropToStored(output, slab, message);
-  ok = ok && this->BuildScene(output, inputVector, slab.wholeExtent, scene, association, message);
-  const rtevtk::Association assoc = association == vtkDataObject::FIELD_ASSOCIATION_CELLS
-    ? rtevtk::Association::Cells
-    : rtevtk::Association::Points;
-  if (ok && assoc != SelectedAssociation(this) && slab.parallel.distributed)
+  bool ReadScene()
   {
-    ok = false;
-    message = "the extinction array found by name is a cell array: select it with "
-              "ExtinctionArray for a distributed run";
-  }
-  // 1a. the Accuracy preset and grid refinement
-  const double refinement = this->EffectiveRefinement();
-  const rte::AccuracyPreset preset = rte::GetAccuracyPreset(static_cast<rte::Accuracy>(
-    this->Accuracy >= 0 && this->Accuracy <= 3 ? this->Accuracy : 0));
-  if (ok && (this->Accuracy < 0 || this->Accuracy > 3))
-  {
-    ok = false;
-    message = "Accuracy is " + std::to_string(this->Accuracy) +
-      ": it must be 0 (Custom), 1 (Draft), 2 (Balanced) or 3 (Reference)";
-  }
-  else if (ok && (!(refinement > 0.0) || refinement > 16.0 || !std::isfinite(refinement)))
-  {
-    ok = false;
-    message = "GridRefinement is " + rtevtk::Num(refinement) + ": it must be in (0, 16]";
-  }
-  else if (ok && refinement != 1.0)
-  {
-    if (slab.parallel.distributed)
+    vtkInformation* inInfo = this->InputVector[0]->GetInformationObject(0);
+    vtkInformation* outInfo = this->OutputVector->GetInformationObject(0);
+    int association = vtkDataObject::FIELD_ASSOCIATION_POINTS;
+    this->Output->ShallowCopy(this->Input);
+    if (!rtevtk::MakeSlabContext(inInfo, outInfo, SelectedAssociation(F), this->Slab, this->Message) ||
+      !rtevtk::CropToStored(this->Output, this->Slab, this->Message) ||
+      !F->BuildScene(this->Output, this->InputVector, this->Slab.wholeExtent, this->Scene,
+        association, this->Message))
+      return false;
+    this->Assoc = association == vtkDataObject::FIELD_ASSOCIATION_CELLS ? rtevtk::Association::Cells
+                                                                       : rtevtk::Association::Points;
+    if (this->Assoc != SelectedAssociation(F) && this->Slab.parallel.distributed)
     {
-      ok = false;
-      message = "GridRefinement " + rtevtk::Num(refinement) + " (Accuracy " + preset.name +
-        ") needs a single-rank run, this one has " + std::to_string(slab.parallel.size) +
-        " ranks: resample upstream (ResampleToImage) or use Accuracy Custom with GridRefinement 1";
+      this->Message = "the extinction array found by name is a cell array: select it with "
+                      "ExtinctionArray for a distributed run";
+      return false;
     }
-    else if (assoc != rtevtk::Association::Points)
+    return true;
+  }
+
+  // 1a. the Accuracy preset and the grid refinement (the output is then the refined grid)
+  bool ApplyAccuracy()
+  {
+    this->Refinement = F->EffectiveRefinement();
+    this->Preset = rte::GetAccuracyPreset(
+      static_cast<rte::Accuracy>(F->Accuracy >= 0 && F->Accuracy <= 3 ? F->Accuracy : 0));
+    const double refinement = this->Refinement;
+    if (F->Accuracy < 0 || F->Accuracy > 3)
     {
-      ok = false;
-      message = "GridRefinement " + rtevtk::Num(refinement) +
+      this->Message = "Accuracy is " + std::to_string(F->Accuracy) +
+        ": it must be 0 (Custom), 1 (Draft), 2 (Balanced) or 3 (Reference)";
+      return false;
+    }
+    if (!(refinement > 0.0) || refinement > 16.0 || !std::isfinite(refinement))
+    {
+      this->Message = "GridRefinement is " + rtevtk::Num(refinement) + ": it must be in (0, 16]";
+      return false;
+    }
+    if (refinement == 1.0)
+      return true;
+    if (this->Slab.parallel.distributed)
+    {
+      this->Message = "GridRefinement " + rtevtk::Num(refinement) + " (Accuracy " +
+        this->Preset.name + ") needs a single-rank run, this one has " +
+        std::to_string(this->Slab.parallel.size) +
+        " ranks: resample upstream (ResampleToImage) or use Accuracy Custom with GridRefinement 1";
+      return false;
+    }
+    if (this->Assoc != rtevtk::Association::Points)
+    {
+      this->Message = "GridRefinement " + rtevtk::Num(refinement) +
         " resamples point data; the extinction array is a cell array (apply CellDatatoPointData "
         "first, or use GridRefinement 1)";
+      return false;
     }
-    else
-    {
-      scene = rte::ResampleScene(scene, rte::RefinedDims(scene.grid.dims, refinement));
-      // the output is the refined grid, with the solver's arrays only
-      vtkNew<vtkFieldData> keep;
-      keep->ShallowCopy(output->GetFieldData());
-      output->Initialize();
-      output->SetOrigin(scene.grid.origin.data());
-      output->SetSpacing(scene.grid.spacing.data());
-      output->SetExtent(0, scene.grid.dims[0] - 1, 0, scene.grid.dims[1] - 1, 0,
-        scene.grid.dims[2] - 1);
-      output->GetFieldData()->ShallowCopy(keep);
-      slab.owned = rte::Slab();
-    }
+    rte::Scene& scene = this->Scene;
+    scene = rte::ResampleScene(scene, rte::RefinedDims(scene.grid.dims, refinement));
+    // the output is the refined grid, with the solver's arrays only
+    vtkNew<vtkFieldData> keep;
+    keep->ShallowCopy(this->Output->GetFieldData());
+    this->Output->Initialize();
+    this->Output->SetOrigin(scene.grid.origin.data());
+    this->Output->SetSpacing(scene.grid.spacing.data());
+    this->Output->SetExtent(
+      0, scene.grid.dims[0] - 1, 0, scene.grid.dims[1] - 1, 0, scene.grid.dims[2] - 1);
+    this->Output->GetFieldData()->ShallowCopy(keep);
+    this->Slab.owned = rte::Slab();
+    return true;
   }
 
   // 1b. which effects to simulate (rte/Effects.h): analysed on the whole grid; a distributed
   // run, whose ranks hold one slab each, solves what was asked (Auto: multiple scattering)
-  rte::EffectsDecision effects;
-  double multipleEstimate = -1.0;
-  if (ok && (this->Effects < 0 || this->Effects > 3))
+  bool DecideEffects()
   {
-    ok = false;
-    message = "Effects is " + std::to_string(this->Effects) +
-      ": it must be 0 (Auto), 1 (DirectOnly), 2 (SingleScattering) or 3 (MultipleScattering)";
-  }
-  if (ok)
-  {
-    const rte::Effects requested = static_cast<rte::Effects>(this->Effects);
-    if (slab.parallel.distributed)
+    if (F->Effects < 0 || F->Effects > 3)
     {
-      effects = rte::FixedEffects(requested,
+      this->Message = "Effects is " + std::to_string(F->Effects) +
+        ": it must be 0 (Auto), 1 (DirectOnly), 2 (SingleScattering) or 3 (MultipleScattering)";
+      return false;
+    }
+    const rte::Effects requested = static_cast<rte::Effects>(F->Effects);
+    if (this->Slab.parallel.distributed)
+    {
+      this->Effects = rte::FixedEffects(requested,
         requested == rte::Effects::Auto
           ? "distributed run: Auto solves multiple scattering (the scene analysis needs the "
             "whole grid on one rank)"
@@ -453,185 +471,161 @@ int vtkRTEInitialApproximation::RequestData(
     }
     else
     {
-      const rte::SceneAnalysis analysis = rte::AnalyzeScene(scene);
-      effects = rte::DecideEffects(scene, analysis, requested);
-      multipleEstimate = analysis.multipleScatteringEstimate;
-      scene = rte::WithoutDroppedLights(scene, effects);
+      const rte::SceneAnalysis analysis = rte::AnalyzeScene(this->Scene);
+      this->Effects = rte::DecideEffects(this->Scene, analysis, requested);
+      this->MultipleEstimate = analysis.multipleScatteringEstimate;
+      this->Scene = rte::WithoutDroppedLights(this->Scene, this->Effects);
     }
-  }
-  rte::Problem problem;
-  if (ok)
-  {
-    rte::Status st = rte::MakeProblem(scene, slab.owned, problem);
-    ok = st.Ok();
-    message = st.message;
-  }
-  std::string note;
-  std::unique_ptr<rte::Backend> backend;
-  if (ok)
-  {
-    backend = rtevtk::MakeBackend(this->Backend, note);
-    ok = backend != nullptr;
-    if (!ok)
-      message = "No backend could be created: " + note;
-  }
-  if (!rtevtk::AgreeAll(slab.parallel, ok))
-  {
-    // a bad input or property: the same unchanged request fails the same way, reported once
-    const std::string text = rtevtk::FailureMessage(slab.parallel, ok, message);
-    if (rtevtk::FirstReport(this, text))
-      vtkErrorMacro(<< text);
-    output->Initialize();
-    return 0;
-  }
-  if (this->Backend != 0 && backend->Kind() != static_cast<rte::BackendKind>(this->Backend))
-  {
-    vtkWarningMacro(<< note);
+    return true;
   }
 
-  // A medium the grid does not resolve: say so (energy errors measured in
-  // Kernels/tests/test_random_scenes.cpp), and solve anyway.
-  const double thickest = rte::MaxOpticalThicknessPerStep(problem);
-  if (thickest > rte::kResolvedOpticalThickness)
+  // 1c. the normalised problem of this rank's slab, and the backend
+  bool MakeProblemAndBackend()
   {
-    vtkWarningMacro(<< "the optical thickness of one grid step reaches " << thickest
-                    << " (extinction times the smallest spacing); above "
-                    << rte::kResolvedOpticalThickness
-                    << " the discretisation loses energy balance (errors of tens of percent "
-                       "measured): resample the volume finer or check the extinction units");
+    rte::Status st = rte::MakeProblem(this->Scene, this->Slab.owned, this->Problem);
+    if (!st)
+    {
+      this->Message = st.message;
+      return false;
+    }
+    this->Backend = rtevtk::MakeBackend(F->Backend, this->BackendNote);
+    if (!this->Backend)
+    {
+      this->Message = "No backend could be created: " + this->BackendNote;
+      return false;
+    }
+    return true;
   }
 
-  // 2. the field the lights are ray marched through: the whole grid, gathered from all slabs
-  rtevtk::ControllerCommunicator comm(slab.parallel, slab.layout);
-  std::vector<float> march;
-  if (slab.parallel.distributed)
+  // 2-3. the field the lights are ray marched through (the whole grid, gathered from all
+  // slabs), then the stage itself; a distributed diffusion guess gathers the medium from every
+  // rank (rte::ApplyMediaGuess): all ranks enter it, or none
+  bool Solve(rtevtk::ControllerCommunicator& comm)
   {
-    ok = comm.AllGather(rte::BuildMarchFieldLayers(problem), march);
-    message = "gathering the medium from all ranks failed";
-  }
-  else
-  {
-    march = rte::BuildMarchField(problem);
-  }
-
-  // 3. the stage itself
-  rte::InitialApproximationOptions options;
-  options.rayMarchStep = this->Accuracy == 0 ? this->RayMarchStep : preset.rayMarchStep;
-  options.diffusionGuess = this->DiffusionGuess && effects.diffusionGuess;
-  options.guess = static_cast<rte::MediaGuess>(this->MediaGuess);
-  options.bootstrap = this->Bootstrap && effects.iterate;
-  rte::InitialApproximationResult result;
-  if (ok)
-  {
-    rte::Status st = rte::RunInitialApproximation(*backend, problem, march, options, result,
-      rtevtk::MakeProgress(this, 0.0, 0.95, "Initial approximation: ray marching the lights"));
-    ok = st.Ok();
-    message = st.message;
-  }
-  // a distributed diffusion guess gathers the medium from every rank (rte::ApplyMediaGuess):
-  // all ranks enter it, or none
-  if (slab.parallel.distributed && rtevtk::AgreeAll(slab.parallel, ok))
-  {
-    rte::Status st = rte::ApplyMediaGuess(problem, options, result, &comm);
-    ok = st.Ok();
-    message = st.message;
-  }
-  if (!rtevtk::AgreeAll(slab.parallel, ok))
-  {
-    vtkErrorMacro(<< rtevtk::FailureMessage(slab.parallel, ok, message));
-    output->Initialize();
-    return 0;
-  }
-
-  if (!effects.iterate)
-  {
-    // no media term for these effects: no source, no guess
-    result.source.Resize(problem.StoredPoints());
-    result.mediaRadiance.Resize(problem.StoredPoints());
-  }
-  if (!result.guessNote.empty() && slab.parallel.rank == 0)
-  {
-    vtkWarningMacro(<< "MediaGuess Diffusion: " << result.guessNote);
+    bool ok = true;
+    std::vector<float> march;
+    if (this->Slab.parallel.distributed)
+    {
+      ok = comm.AllGather(rte::BuildMarchFieldLayers(this->Problem), march);
+      this->Message = "gathering the medium from all ranks failed";
+    }
+    else
+    {
+      march = rte::BuildMarchField(this->Problem);
+    }
+    this->Options.rayMarchStep = F->Accuracy == 0 ? F->RayMarchStep : this->Preset.rayMarchStep;
+    this->Options.diffusionGuess = F->DiffusionGuess && this->Effects.diffusionGuess;
+    this->Options.guess = static_cast<rte::MediaGuess>(F->MediaGuess);
+    this->Options.bootstrap = F->Bootstrap && this->Effects.iterate;
+    if (ok)
+    {
+      rte::Status st = rte::RunInitialApproximation(*this->Backend, this->Problem, march,
+        this->Options, this->Result,
+        rtevtk::MakeProgress(F, 0.0, 0.95, "Initial approximation: ray marching the lights"));
+      ok = st.Ok();
+      this->Message = st.message;
+    }
+    if (this->Slab.parallel.distributed && rtevtk::AgreeAll(this->Slab.parallel, ok))
+    {
+      rte::Status st = rte::ApplyMediaGuess(this->Problem, this->Options, this->Result, &comm);
+      ok = st.Ok();
+      this->Message = st.message;
+    }
+    return ok;
   }
 
   // 4. outputs on the stored layers (owned and ghosts)
-  vtkDataSetAttributes* attr = rtevtk::Attributes(output, assoc);
-  const std::size_t n = problem.StoredPoints();
-  const double scale = problem.FluenceScale();
-  const int numLights = static_cast<int>(problem.lights.size());
-  std::vector<float> g(n, problem.anisotropy.empty() ? 0.0f : problem.anisotropy[0]);
-  if (!problem.uniformAnisotropy)
+  void WriteArrays()
   {
-    g = problem.anisotropy;
-  }
-  rtevtk::AddArray(attr, rtevtk::kMediumExtinction, scene.medium.extinction.data(), n, 1, 1.0);
-  rtevtk::AddArray(attr, rtevtk::kMediumAlbedo, problem.albedo.data(), n, 1, 1.0);
-  rtevtk::AddArray(attr, rtevtk::kMediumAnisotropy, g.data(), n, 1, 1.0);
-  rtevtk::AddArray(attr, rtevtk::kDirectFluence, result.directFluence.data(), n, 1, scale);
-  rtevtk::AddArray(attr, rtevtk::kOpticalDepth, result.opticalDepth.data(), n, numLights, 1.0);
-  for (int l = 0; l < numLights; ++l)
-  {
-    attr->GetArray(rtevtk::kOpticalDepth)
-      ->SetComponentName(l, ("Light " + std::to_string(l)).c_str());
-  }
-  rtevtk::AddRadianceArray(attr, rtevtk::kSource, result.source, 0, n, scale);
-  rtevtk::AddRadianceArray(attr, rtevtk::kMediaRadiance, result.mediaRadiance, 0, n, scale);
-  std::vector<float> media =
-    rte::OutputMediaFluence(problem, result.mediaRadiance, 0, &result.diffusionFluence);
-  std::vector<float> total(n);
-  for (std::size_t p = 0; p < n; ++p)
-  {
-    total[p] = media[p] + result.directFluence[p];
-  }
-  rtevtk::AddArray(attr, rtevtk::kMediaFluence, media.data(), n, 1, scale);
-  attr->RemoveArray(rtevtk::kDiffusionFluence);
-  if (result.guessUsed == rte::MediaGuess::Diffusion && result.diffusionFluence.size() == n)
-  {
-    rtevtk::AddArray(attr, rtevtk::kDiffusionFluence, result.diffusionFluence.data(), n, 1, scale);
-  }
-  rtevtk::AddArray(attr, rtevtk::kTotalFluence, total.data(), n, 1, scale);
-  attr->SetActiveScalars(rtevtk::kTotalFluence);
-  if (slab.parallel.distributed)
-  {
-    rtevtk::MarkSlabGhosts(output, slab.wholeExtent, assoc, slab.owned.zBegin, slab.owned.zEnd);
+    rte::InitialApproximationResult& result = this->Result;
+    const rte::Problem& problem = this->Problem;
+    if (!this->Effects.iterate)
+    {
+      // no media term for these effects: no source, no guess
+      result.source.Resize(problem.StoredPoints());
+      result.mediaRadiance.Resize(problem.StoredPoints());
+    }
+    vtkDataSetAttributes* attr = rtevtk::Attributes(this->Output, this->Assoc);
+    const std::size_t n = problem.StoredPoints();
+    const double scale = problem.FluenceScale();
+    const int numLights = static_cast<int>(problem.lights.size());
+    std::vector<float> g(n, problem.anisotropy.empty() ? 0.0f : problem.anisotropy[0]);
+    if (!problem.uniformAnisotropy)
+      g = problem.anisotropy;
+    rtevtk::AddArray(attr, rtevtk::kMediumExtinction, this->Scene.medium.extinction.data(), n, 1, 1.0);
+    rtevtk::AddArray(attr, rtevtk::kMediumAlbedo, problem.albedo.data(), n, 1, 1.0);
+    rtevtk::AddArray(attr, rtevtk::kMediumAnisotropy, g.data(), n, 1, 1.0);
+    rtevtk::AddArray(attr, rtevtk::kDirectFluence, result.directFluence.data(), n, 1, scale);
+    rtevtk::AddArray(attr, rtevtk::kOpticalDepth, result.opticalDepth.data(), n, numLights, 1.0);
+    for (int l = 0; l < numLights; ++l)
+    {
+      attr->GetArray(rtevtk::kOpticalDepth)
+        ->SetComponentName(l, ("Light " + std::to_string(l)).c_str());
+    }
+    rtevtk::AddRadianceArray(attr, rtevtk::kSource, result.source, 0, n, scale);
+    rtevtk::AddRadianceArray(attr, rtevtk::kMediaRadiance, result.mediaRadiance, 0, n, scale);
+    std::vector<float> media =
+      rte::OutputMediaFluence(problem, result.mediaRadiance, 0, &result.diffusionFluence);
+    std::vector<float> total(n);
+    for (std::size_t p = 0; p < n; ++p)
+      total[p] = media[p] + result.directFluence[p];
+    rtevtk::AddArray(attr, rtevtk::kMediaFluence, media.data(), n, 1, scale);
+    attr->RemoveArray(rtevtk::kDiffusionFluence);
+    if (result.guessUsed == rte::MediaGuess::Diffusion && result.diffusionFluence.size() == n)
+      rtevtk::AddArray(attr, rtevtk::kDiffusionFluence, result.diffusionFluence.data(), n, 1, scale);
+    rtevtk::AddArray(attr, rtevtk::kTotalFluence, total.data(), n, 1, scale);
+    attr->SetActiveScalars(rtevtk::kTotalFluence);
+    if (this->Slab.parallel.distributed)
+      rtevtk::MarkSlabGhosts(this->Output, this->Slab.wholeExtent, this->Assoc,
+        this->Slab.owned.zBegin, this->Slab.owned.zEnd);
   }
 
-  vtkFieldData* fd = output->GetFieldData();
-  rtevtk::WriteLights(fd, scene.lights);
-  rtevtk::SetFieldString(fd, "InitialApproximationBackend", backend->Description());
-  const double seconds =
-    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  rtevtk::SetFieldValue(fd, "InitialApproximationSeconds", seconds);
-  rtevtk::SetFieldValue(fd, "MaxOpticalThicknessPerStep", thickest);
-  rtevtk::SetFieldString(fd, "AccuracyPreset", preset.name);
-  rtevtk::SetFieldValue(fd, "AccuracyTolerance", preset.tolerance);
-  rtevtk::SetFieldValue(fd, "AccuracyMaxIterations", preset.maxIterations);
-  rtevtk::SetFieldValue(fd, "GridRefinement", refinement);
-  rtevtk::SetFieldValue(fd, "RayMarchStep", options.rayMarchStep);
-  rtevtk::SetFieldString(fd, "MediaGuess", effects.iterate && options.diffusionGuess
-                           ? rte::MediaGuessName(result.guessUsed) : "None");
-  rtevtk::SetFieldValue(fd, "Bootstrapped", result.bootstrapped ? 1 : 0);
-  rtevtk::SetFieldValue(fd, "DiffusionIterations", result.diffusionIterations);
-  rtevtk::SetFieldValue(fd, "DiffusionSeconds", result.diffusionSeconds);
-  rtevtk::SetFieldString(fd, "Effects", rte::EffectsName(effects.chosen));
-  rtevtk::SetFieldString(fd, "EffectsRequested", rte::EffectsName(effects.requested));
-  rtevtk::SetFieldString(fd, "EffectsReport", effects.Report());
-  rtevtk::SetFieldValue(fd, "EffectsIterate", effects.iterate ? 1 : 0);
-  rtevtk::SetFieldValue(fd, "EffectsMediaTerm", effects.mediaTerm ? 1 : 0);
-  rtevtk::SetFieldValue(fd, "EffectsEstimatedError", effects.estimatedError);
-  rtevtk::SetFieldValue(fd, "MultipleScatteringEstimate", multipleEstimate);
-  rtevtk::SetFieldValue(fd, "DroppedLights", static_cast<double>(effects.droppedLights.size()));
-  fd->RemoveArray("EffectsCropBox");
-  if (effects.crop)
+  // the lights, the choices made and the timings in the field data
+  void WriteFieldData()
   {
-    vtkNew<vtkIntArray> box;
-    box->SetName("EffectsCropBox");
-    for (int c = 0; c < 6; ++c)
-      box->InsertNextValue(effects.cropBox[c]);
-    fd->AddArray(box);
+    const rte::InitialApproximationResult& result = this->Result;
+    const rte::EffectsDecision& effects = this->Effects;
+    vtkFieldData* fd = this->Output->GetFieldData();
+    rtevtk::WriteLights(fd, this->Scene.lights);
+    rtevtk::SetFieldString(fd, "InitialApproximationBackend", this->Backend->Description());
+    rtevtk::SetFieldValue(fd, "InitialApproximationSeconds",
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - this->T0).count());
+    rtevtk::SetFieldValue(fd, "MaxOpticalThicknessPerStep", this->Thickest);
+    rtevtk::SetFieldString(fd, "AccuracyPreset", this->Preset.name);
+    rtevtk::SetFieldValue(fd, "AccuracyTolerance", this->Preset.tolerance);
+    rtevtk::SetFieldValue(fd, "AccuracyMaxIterations", this->Preset.maxIterations);
+    rtevtk::SetFieldValue(fd, "GridRefinement", this->Refinement);
+    rtevtk::SetFieldValue(fd, "RayMarchStep", this->Options.rayMarchStep);
+    rtevtk::SetFieldString(fd, "MediaGuess", effects.iterate && this->Options.diffusionGuess
+                             ? rte::MediaGuessName(result.guessUsed) : "None");
+    rtevtk::SetFieldValue(fd, "Bootstrapped", result.bootstrapped ? 1 : 0);
+    rtevtk::SetFieldValue(fd, "DiffusionIterations", result.diffusionIterations);
+    rtevtk::SetFieldValue(fd, "DiffusionSeconds", result.diffusionSeconds);
+    rtevtk::SetFieldString(fd, "Effects", rte::EffectsName(effects.chosen));
+    rtevtk::SetFieldString(fd, "EffectsRequested", rte::EffectsName(effects.requested));
+    rtevtk::SetFieldString(fd, "EffectsReport", effects.Report());
+    rtevtk::SetFieldValue(fd, "EffectsIterate", effects.iterate ? 1 : 0);
+    rtevtk::SetFieldValue(fd, "EffectsMediaTerm", effects.mediaTerm ? 1 : 0);
+    rtevtk::SetFieldValue(fd, "EffectsEstimatedError", effects.estimatedError);
+    rtevtk::SetFieldValue(fd, "MultipleScatteringEstimate", this->MultipleEstimate);
+    rtevtk::SetFieldValue(fd, "DroppedLights", static_cast<double>(effects.droppedLights.size()));
+    fd->RemoveArray("EffectsCropBox");
+    if (effects.crop)
+    {
+      vtkNew<vtkIntArray> box;
+      box->SetName("EffectsCropBox");
+      for (int c = 0; c < 6; ++c)
+        box->InsertNextValue(effects.cropBox[c]);
+      fd->AddArray(box);
+    }
   }
-  if (slab.parallel.rank == 0)
+
+  // the Effects report and the guess on the log, once (rank 0)
+  void PrintReport() const
   {
+    if (this->Slab.parallel.rank != 0)
+      return;
+    const rte::InitialApproximationResult& result = this->Result;
     std::string guess;
     if (result.guessUsed == rte::MediaGuess::Diffusion)
     {
@@ -642,8 +636,53 @@ int vtkRTEInitialApproximation::RequestData(
         (result.bootstrapped ? "; the iteration is bootstrapped from it" : "");
     }
     vtkOutputWindow::GetInstance()->DisplayText(
-      ("RTEInitialApproximation: " + effects.Report() + guess + "\n").c_str());
+      ("RTEInitialApproximation: " + this->Effects.Report() + guess + "\n").c_str());
   }
+};
+
+int vtkRTEInitialApproximation::RequestData(
+  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  const rtevtk::InterruptScope interrupt; // Ctrl-C stops this stage (vtkRTEAdapter.h)
+  Run run{ this, vtkImageData::GetData(inputVector[0]), vtkImageData::GetData(outputVector),
+    inputVector, outputVector };
+  if (!run.Input || !run.Output)
+  {
+    vtkErrorMacro("InitialApproximation needs image data (vtkImageData) as input.");
+    return 0;
+  }
+  bool ok = run.ReadScene() && run.ApplyAccuracy() && run.DecideEffects() &&
+    run.MakeProblemAndBackend();
+  if (!rtevtk::AgreeOrReportInputError(this, run.Slab.parallel, ok, run.Message))
+  {
+    run.Output->Initialize();
+    return 0;
+  }
+  rtevtk::WarnIfBackendDiffers(this, this->Backend, *run.Backend, run.BackendNote);
+  // a medium the grid does not resolve: say so (energy errors measured in
+  // Kernels/tests/test_random_scenes.cpp), and solve anyway
+  run.Thickest = rte::MaxOpticalThicknessPerStep(run.Problem);
+  if (run.Thickest > rte::kResolvedOpticalThickness)
+  {
+    vtkWarningMacro(<< "the optical thickness of one grid step reaches " << run.Thickest
+                    << " (extinction times the smallest spacing); above "
+                    << rte::kResolvedOpticalThickness
+                    << " the discretisation loses energy balance (errors of tens of percent "
+                       "measured): resample the volume finer or check the extinction units");
+  }
+  rtevtk::ControllerCommunicator comm(run.Slab.parallel, run.Slab.layout);
+  ok = run.Solve(comm);
+  if (!rtevtk::AgreeAll(run.Slab.parallel, ok))
+  {
+    vtkErrorMacro(<< rtevtk::FailureMessage(run.Slab.parallel, ok, run.Message));
+    run.Output->Initialize();
+    return 0;
+  }
+  if (!run.Result.guessNote.empty() && run.Slab.parallel.rank == 0)
+    vtkWarningMacro(<< "MediaGuess Diffusion: " << run.Result.guessNote);
+  run.WriteArrays();
+  run.WriteFieldData();
+  run.PrintReport();
   rtevtk::ClearReport(this);
   this->UpdateProgress(1.0);
   return 1;

@@ -173,6 +173,7 @@ protected:
   int Backend = 0;
 
 private:
+  struct Run; // RequestData's steps (vtkRTEInitialApproximation.cxx)
   vtkRTEInitialApproximation(const vtkRTEInitialApproximation&) = delete;
   void operator=(const vtkRTEInitialApproximation&) = delete;
 };

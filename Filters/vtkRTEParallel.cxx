@@ -1,5 +1,6 @@
 #include "vtkRTEParallel.h"
 
+#include "vtkAlgorithm.h"
 #include "vtkCellData.h"
 #include "vtkCommunicator.h"
 #include "vtkDataSetAttributes.h"
@@ -617,6 +618,24 @@ bool ControllerCommunicator::AllGather(const std::vector<float>& local, std::vec
   const float dummy = 0.0f;
   return this->P.controller->AllGatherV(local.empty() ? &dummy : local.data(), all.data(), mine,
            lengths.data(), offsets.data()) != 0;
+}
+
+bool AgreeOrReportInputError(vtkAlgorithm* algorithm, const Parallel& parallel, bool ok,
+                             const std::string& message)
+{
+  if (AgreeAll(parallel, ok))
+    return true;
+  const std::string text = FailureMessage(parallel, ok, message);
+  if (FirstReport(algorithm, text))
+    vtkErrorWithObjectMacro(algorithm, << text);
+  return false;
+}
+
+void WarnIfBackendDiffers(vtkAlgorithm* algorithm, int requested, const rte::Backend& backend,
+                          const std::string& note)
+{
+  if (requested != 0 && backend.Kind() != static_cast<rte::BackendKind>(requested))
+    vtkWarningWithObjectMacro(algorithm, << note);
 }
 
 } // namespace rtevtk

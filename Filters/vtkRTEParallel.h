@@ -114,6 +114,16 @@ Association InputLatticeAssociation(vtkInformation* inInfo);
 std::string FailureMessage(const Parallel& parallel, bool ok, const std::string& message,
                            bool secondary = false);
 
+// A stage's input check on all ranks: AgreeAll, and on failure the gathered FailureMessage
+// reported through the algorithm's error output once per change (FirstReport: VTK runs a failed
+// filter again for every request of its unchanged output). Returns the combined `ok`.
+bool AgreeOrReportInputError(vtkAlgorithm* algorithm, const Parallel& parallel, bool ok,
+                             const std::string& message);
+
+// The warning that a requested backend is not available and another one runs instead.
+void WarnIfBackendDiffers(vtkAlgorithm* algorithm, int requested, const rte::Backend& backend,
+                          const std::string& note);
+
 // rte::Communicator over the controller: sums, agreement and the halo exchange with the
 // neighbouring non-empty slabs (non-blocking sends and receives under MPI).
 class ControllerCommunicator : public rte::Communicator

@@ -58,231 +58,260 @@ int vtkRTEVolumeRender::RequestUpdateExtent(
   return 1;
 }
 
-int vtkRTEVolumeRender::RequestData(
-  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+// One RequestData, as named steps over the state they share: the options, this rank's slab of
+// the solution, the camera; the render; the compositing of the ranks; the image.
+struct vtkRTEVolumeRender::Run
 {
-  const rtevtk::InterruptScope interrupt; // Ctrl-C stops this stage (vtkRTEAdapter.h)
-  vtkImageData* input = vtkImageData::GetData(inputVector[0]);
-  vtkImageData* output = vtkImageData::GetData(outputVector);
-  if (!input || !output)
+  vtkRTEVolumeRender* F;
+  vtkImageData* Input;
+  vtkImageData* Output;
+  vtkInformationVector** InputVector;
+  vtkInformationVector* OutputVector;
+  std::chrono::steady_clock::time_point T0 = std::chrono::steady_clock::now();
+
+  std::string Message;
+  bool IncludeMedia = true;
+  vtkNew<vtkImageData> SlabImage;
+  rtevtk::SlabContext Slab;
+  rtevtk::Association Assoc = rtevtk::Association::Points;
+  rte::Scene Scene;
+  rte::Problem Problem;
+  std::unique_ptr<rte::Backend> Backend;
+  std::string BackendNote;
+  double Scale = 1.0;
+  std::size_t N = 0;
+  std::vector<float> Depth;
+  rte::RadianceField Radiance;
+  rte::CameraSpec Camera;
+  RteCamera Cam{};
+  std::vector<float> ZLo, ZHi; // each rank's share of every eye ray, in solver z
+  rte::RenderImage Image;
+
+  // the options' values; the media term only where the effects simulated one
+  bool ReadOptions()
   {
-    vtkErrorMacro("VolumeRender needs image data (vtkImageData) as input.");
-    return 0;
-  }
-  const auto t0 = std::chrono::steady_clock::now();
-  std::string message;
-  bool ok = true;
-  if (this->CameraMode != 0 && this->CameraMode != 1)
-  {
-    ok = false;
-    message = "CameraMode is " + std::to_string(this->CameraMode) + ": it must be 0 (Auto) or 1 (Custom)";
-  }
-  else if (!(this->Gamma > 0.0) || !std::isfinite(this->Gamma) || !(this->Exposure >= 0.0) ||
-    !std::isfinite(this->Exposure))
-  {
-    ok = false;
-    message = "Gamma is " + rtevtk::Num(this->Gamma) + " and Exposure " +
-      rtevtk::Num(this->Exposure) + ": Gamma must be > 0 and Exposure >= 0 (0: automatic)";
+    if (F->CameraMode != 0 && F->CameraMode != 1)
+    {
+      this->Message = "CameraMode is " + std::to_string(F->CameraMode) + ": it must be 0 (Auto) or 1 (Custom)";
+      return false;
+    }
+    if (!(F->Gamma > 0.0) || !std::isfinite(F->Gamma) || !(F->Exposure >= 0.0) ||
+      !std::isfinite(F->Exposure))
+    {
+      this->Message = "Gamma is " + rtevtk::Num(F->Gamma) + " and Exposure " +
+        rtevtk::Num(F->Exposure) + ": Gamma must be > 0 and Exposure >= 0 (0: automatic)";
+      return false;
+    }
+    vtkDataArray* mediaFlag =
+      this->Input->GetFieldData() ? this->Input->GetFieldData()->GetArray("EffectsMediaTerm") : nullptr;
+    const bool effectsHaveMedia = !mediaFlag || mediaFlag->GetTuple1(0) != 0.0;
+    this->IncludeMedia = F->IncludeMediaTerm && effectsHaveMedia;
+    return true;
   }
 
-  vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
-  vtkInformation* outInfo = outputVector->GetInformationObject(0);
-  // the media term only where the effects simulated one (InitialApproximation's Effects)
-  vtkDataArray* mediaFlag =
-    input->GetFieldData() ? input->GetFieldData()->GetArray("EffectsMediaTerm") : nullptr;
-  const bool effectsHaveMedia = !mediaFlag || mediaFlag->GetTuple1(0) != 0.0;
-  const bool includeMedia = this->IncludeMediaTerm && effectsHaveMedia;
-  vtkNew<vtkImageData> slabImage;
-  slabImage->ShallowCopy(input);
-  rtevtk::SlabContext slab;
-  rtevtk::Association assoc = rtevtk::Association::Points;
-  rte::Scene scene;
-  rte::Problem problem;
-  std::unique_ptr<rte::Backend> backend;
-  std::string note;
-  ok = ok && rtevtk::PrepareSolution(inInfo, outInfo, slabImage, this->Backend, slab, assoc,
-               scene, problem, backend, note, message);
-  const double scale = ok ? problem.FluenceScale() : 1.0;
-  const std::size_t n = ok ? problem.StoredPoints() : 0;
-  const int numLights = static_cast<int>(problem.lights.size());
-  vtkDataSetAttributes* attr = rtevtk::Attributes(slabImage, assoc);
-  std::vector<float> depth(n * numLights);
-  rte::RadianceField radiance;
-  if (ok && n > 0)
+  // this rank's slab of the solution: the optical depths and the media radiance
+  bool ReadSolution()
   {
+    vtkInformation* inInfo = this->InputVector[0]->GetInformationObject(0);
+    vtkInformation* outInfo = this->OutputVector->GetInformationObject(0);
+    this->SlabImage->ShallowCopy(this->Input);
+    if (!rtevtk::PrepareSolution(inInfo, outInfo, this->SlabImage, F->Backend, this->Slab,
+          this->Assoc, this->Scene, this->Problem, this->Backend, this->BackendNote, this->Message))
+      return false;
+    this->Scale = this->Problem.FluenceScale();
+    this->N = this->Problem.StoredPoints();
+    const std::size_t n = this->N;
+    const int numLights = static_cast<int>(this->Problem.lights.size());
+    vtkDataSetAttributes* attr = rtevtk::Attributes(this->SlabImage, this->Assoc);
+    this->Depth.assign(n * numLights, 0.0f);
+    if (n == 0)
+    {
+      this->Radiance.Resize(0);
+      return true;
+    }
     vtkDataArray* tau = attr->GetArray(rtevtk::kOpticalDepth);
     if (!tau || tau->GetNumberOfComponents() != numLights ||
       static_cast<std::size_t>(tau->GetNumberOfTuples()) != n)
     {
-      ok = false;
-      message = "The input's 'OpticalDepth' array is missing or does not have one component per "
-                "light (" + std::to_string(numLights) +
+      this->Message = "The input's 'OpticalDepth' array is missing or does not have one component "
+                      "per light (" + std::to_string(numLights) +
         "): connect the output of InitialApproximation or FCCIteration";
+      return false;
+    }
+    rtevtk::CopyValues(tau, this->Depth.data());
+    if (!this->IncludeMedia)
+      return true;
+    vtkDataArray* omitted =
+      this->Input->GetFieldData() ? this->Input->GetFieldData()->GetArray("RadianceOmitted") : nullptr;
+    if (!attr->GetArray(rtevtk::kMediaRadiance) && omitted && omitted->GetTuple1(0) != 0.0)
+    {
+      this->Message = "The input has no 'MediaRadiance': the FCC Iteration's OutputRadiance is off "
+                      "(fluence only). Turn OutputRadiance on to render the media term, or "
+                      "IncludeMediaTerm off for the direct term alone";
+      return false;
+    }
+    return rtevtk::ReadRadianceArray(attr, rtevtk::kMediaRadiance, this->Scale, this->Radiance, this->Message);
+  }
+
+  // the camera: Auto looks at the volume's centre from ViewDirection, Custom as given
+  bool MakeCamera()
+  {
+    rte::CameraSpec& camera = this->Camera;
+    if (F->CameraMode == 0)
+    {
+      const double* v = F->ViewDirection;
+      const double norm2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+      if (!(norm2 > 0.0 && std::isfinite(norm2)))
+      {
+        this->Message = "ViewDirection is (" + rtevtk::Num(v[0]) + ", " + rtevtk::Num(v[1]) + ", " +
+          rtevtk::Num(v[2]) + "): it must be a finite, non-zero vector (the direction the camera looks in)";
+        return false;
+      }
+      camera = rte::AutoCamera(this->Scene.grid, F->ViewDirection, F->CameraViewUp,
+        F->CameraViewAngle, F->ImageResolution[0], F->ImageResolution[1]);
+      camera.parallel = F->CameraParallelProjection;
     }
     else
     {
-      rtevtk::CopyValues(tau, depth.data());
-    }
-    if (ok && includeMedia)
-    {
-      vtkDataArray* omitted =
-        input->GetFieldData() ? input->GetFieldData()->GetArray("RadianceOmitted") : nullptr;
-      if (!attr->GetArray(rtevtk::kMediaRadiance) && omitted && omitted->GetTuple1(0) != 0.0)
+      for (int c = 0; c < 3; ++c)
       {
-        ok = false;
-        message = "The input has no 'MediaRadiance': the FCC Iteration's OutputRadiance is off "
-                  "(fluence only). Turn OutputRadiance on to render the media term, or "
-                  "IncludeMediaTerm off for the direct term alone";
+        camera.position[c] = F->CameraPosition[c];
+        camera.focalPoint[c] = F->CameraFocalPoint[c];
+        camera.viewUp[c] = F->CameraViewUp[c];
       }
-      else
-        ok = rtevtk::ReadRadianceArray(attr, rtevtk::kMediaRadiance, scale, radiance, message);
+      camera.viewAngle = F->CameraViewAngle;
+      camera.parallel = F->CameraParallelProjection;
+      camera.parallelScale = F->CameraParallelScale;
+      camera.width = F->ImageResolution[0];
+      camera.height = F->ImageResolution[1];
     }
-  }
-  else if (ok)
-  {
-    radiance.Resize(0);
+    rte::Status st = rte::MakeCamera(this->Problem, camera, this->Cam);
+    this->Message = st.message;
+    return st.Ok();
   }
 
-  rte::CameraSpec camera;
-  if (this->CameraMode == 0)
+  // the render of this rank's samples: every eye ray's samples are split among the slabs at
+  // the voxel boundaries between their layers, so the partial images composite to the one-rank
+  // image
+  rte::Status Render()
   {
-    const double* v = this->ViewDirection;
-    const double norm2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    if (ok && !(norm2 > 0.0 && std::isfinite(norm2)))
+    const rtevtk::SlabLayout& layout = this->Slab.layout;
+    const float sz = this->Problem.lattice.sz;
+    this->ZLo.assign(layout.ranks, 0.0f);
+    this->ZHi.assign(layout.ranks, 0.0f);
+    for (int r = 0; r < layout.ranks; ++r)
     {
-      ok = false;
-      message = "ViewDirection is (" + rtevtk::Num(v[0]) + ", " + rtevtk::Num(v[1]) + ", " +
-        rtevtk::Num(v[2]) + "): it must be a finite, non-zero vector (the direction the camera looks in)";
+      this->ZLo[r] = layout.LowerNeighbour(r) < 0 ? -3.0e38f : (layout.zBegin[r] - 0.5f) * sz;
+      this->ZHi[r] = layout.UpperNeighbour(r) < 0 ? 3.0e38f : (layout.zEnd[r] - 0.5f) * sz;
+      if (layout.Empty(r))
+        this->ZLo[r] = this->ZHi[r] = 0.0f;
     }
-    camera = rte::AutoCamera(scene.grid, this->ViewDirection, this->CameraViewUp,
-      this->CameraViewAngle, this->ImageResolution[0], this->ImageResolution[1]);
-    camera.parallel = this->CameraParallelProjection;
-  }
-  else
-  {
-    for (int c = 0; c < 3; ++c)
+    rte::RenderInputs inputs;
+    inputs.opticalDepth = &this->Depth;
+    inputs.mediaRadiance = this->IncludeMedia ? &this->Radiance : nullptr;
+    inputs.step = static_cast<float>(F->SampleDistance);
+    if (this->Slab.parallel.distributed)
     {
-      camera.position[c] = this->CameraPosition[c];
-      camera.focalPoint[c] = this->CameraFocalPoint[c];
-      camera.viewUp[c] = this->CameraViewUp[c];
+      inputs.zOwnedLo = this->ZLo[this->Slab.parallel.rank];
+      inputs.zOwnedHi = this->ZHi[this->Slab.parallel.rank];
     }
-    camera.viewAngle = this->CameraViewAngle;
-    camera.parallel = this->CameraParallelProjection;
-    camera.parallelScale = this->CameraParallelScale;
-    camera.width = this->ImageResolution[0];
-    camera.height = this->ImageResolution[1];
+    if (this->N > 0)
+      return rte::RunVolumeRender(*this->Backend, this->Problem, inputs, this->Camera, this->Image,
+        rtevtk::MakeProgress(F, 0.0, 0.9, "Volume rendering"));
+    this->Image.width = this->Camera.width;
+    this->Image.height = this->Camera.height;
+    this->Image.radiance.assign(static_cast<std::size_t>(this->Camera.width) * this->Camera.height, 0.0f);
+    this->Image.opacity = this->Image.radiance;
+    return rte::Status::Success();
   }
-  RteCamera cam{};
-  if (ok)
+
+  // the ranks' partial images in visibility order, onto rank 0
+  bool Composite()
   {
-    rte::Status st = rte::MakeCamera(problem, camera, cam);
-    ok = st.Ok();
-    message = st.message;
+    const std::vector<int> order = rtevtk::SlabVisibilityOrder(
+      this->ZLo, this->ZHi, this->Cam.parallel != 0, this->Cam.eye.z, this->Cam.forward.z);
+    return rtevtk::CompositeImages(this->Slab.parallel, order, this->Image.width,
+      this->Image.height, this->Image.radiance, this->Image.opacity, this->Message);
   }
-  if (!rtevtk::AgreeAll(slab.parallel, ok))
+
+  // Radiance, Opacity and the tone-mapped Color, with the field data
+  void WriteImage()
   {
-    // a bad input or property: the same unchanged request fails the same way, reported once
-    const std::string text = rtevtk::FailureMessage(slab.parallel, ok, message);
-    if (rtevtk::FirstReport(this, text))
-      vtkErrorMacro(<< text);
+    const rte::RenderImage& image = this->Image;
+    vtkImageData* output = this->Output;
+    int extent[6] = { 0, image.width - 1, 0, image.height - 1, 0, 0 };
+    output->SetExtent(extent);
+    output->SetSpacing(1.0, 1.0, 1.0);
+    output->SetOrigin(0.0, 0.0, 0.0);
+    const std::size_t pixels = static_cast<std::size_t>(image.width) * image.height;
+    vtkPointData* pd = output->GetPointData();
+    rtevtk::AddArray(pd, "Radiance", image.radiance.data(), pixels, 1, this->Scale);
+    rtevtk::AddArray(pd, "Opacity", image.opacity.data(), pixels, 1, 1.0);
+    double exposureUsed = 0.0;
+    const std::vector<unsigned char> rgb = rte::ToneMap(image,
+      F->Exposure > 0.0 ? F->Exposure * this->Scale : 0.0, F->Gamma, &exposureUsed);
+    vtkNew<vtkUnsignedCharArray> color;
+    color->SetName("Color");
+    color->SetNumberOfComponents(3);
+    color->SetNumberOfTuples(static_cast<vtkIdType>(pixels));
+    std::copy(rgb.begin(), rgb.end(), color->GetPointer(0));
+    pd->AddArray(color);
+    pd->SetActiveScalars("Color");
+
+    vtkFieldData* fd = output->GetFieldData();
+    rtevtk::SetFieldValue(fd, "Exposure", exposureUsed / this->Scale);
+    rtevtk::SetFieldString(fd, "VolumeRenderBackend", this->Backend->Description());
+    rtevtk::SetFieldString(fd, "RenderedEffects", this->IncludeMedia
+        ? "direct + single scattering + media term"
+        : "direct + single scattering (no media term)");
+    rtevtk::SetFieldValue(fd, "NumberOfRanks", this->Slab.parallel.size);
+    if (this->Slab.parallel.distributed)
+      rtevtk::SetFieldString(fd, "ImageCompositor", rtevtk::ImageCompositorName());
+    rtevtk::SetFieldValue(fd, "VolumeRenderSeconds",
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - this->T0).count());
+  }
+};
+
+int vtkRTEVolumeRender::RequestData(
+  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  const rtevtk::InterruptScope interrupt; // Ctrl-C stops this stage (vtkRTEAdapter.h)
+  Run run{ this, vtkImageData::GetData(inputVector[0]), vtkImageData::GetData(outputVector),
+    inputVector, outputVector };
+  if (!run.Input || !run.Output)
+  {
+    vtkErrorMacro("VolumeRender needs image data (vtkImageData) as input.");
     return 0;
   }
-  if (this->Backend != 0 && backend->Kind() != static_cast<rte::BackendKind>(this->Backend))
-  {
-    vtkWarningMacro(<< note);
-  }
-
-  // the samples of every eye ray are split among the slabs at the voxel boundaries between
-  // their layers, so the slabs' partial images composite to the one-rank image
-  const rtevtk::SlabLayout& layout = slab.layout;
-  const float sz = problem.lattice.sz;
-  std::vector<float> zLo(layout.ranks), zHi(layout.ranks);
-  for (int r = 0; r < layout.ranks; ++r)
-  {
-    zLo[r] = layout.LowerNeighbour(r) < 0 ? -3.0e38f : (layout.zBegin[r] - 0.5f) * sz;
-    zHi[r] = layout.UpperNeighbour(r) < 0 ? 3.0e38f : (layout.zEnd[r] - 0.5f) * sz;
-    if (layout.Empty(r))
-    {
-      zLo[r] = zHi[r] = 0.0f;
-    }
-  }
-  rte::RenderInputs inputs;
-  inputs.opticalDepth = &depth;
-  inputs.mediaRadiance = includeMedia ? &radiance : nullptr;
-  inputs.step = static_cast<float>(this->SampleDistance);
-  if (slab.parallel.distributed)
-  {
-    inputs.zOwnedLo = zLo[slab.parallel.rank];
-    inputs.zOwnedHi = zHi[slab.parallel.rank];
-  }
-  rte::RenderImage image;
-  rte::Status st;
-  if (n > 0)
-  {
-    st = rte::RunVolumeRender(*backend, problem, inputs, camera, image,
-      rtevtk::MakeProgress(this, 0.0, 0.9, "Volume rendering"));
-  }
-  else
-  {
-    image.width = camera.width;
-    image.height = camera.height;
-    image.radiance.assign(static_cast<std::size_t>(camera.width) * camera.height, 0.0f);
-    image.opacity = image.radiance;
-  }
+  bool ok = run.ReadOptions() && run.ReadSolution() && run.MakeCamera();
+  if (!rtevtk::AgreeOrReportInputError(this, run.Slab.parallel, ok, run.Message))
+    return 0;
+  rtevtk::WarnIfBackendDiffers(this, this->Backend, *run.Backend, run.BackendNote);
+  const rte::Status st = run.Render();
   ok = st.Ok();
-  if (!rtevtk::AgreeAll(slab.parallel, ok))
+  if (!rtevtk::AgreeAll(run.Slab.parallel, ok))
   {
-    vtkErrorMacro(<< rtevtk::FailureMessage(slab.parallel, ok, st.message, st.code == rte::ErrorCode::CommunicationError));
+    vtkErrorMacro(<< rtevtk::FailureMessage(run.Slab.parallel, ok, st.message,
+                    st.code == rte::ErrorCode::CommunicationError));
     return 0;
   }
-  if (slab.parallel.distributed)
+  if (run.Slab.parallel.distributed)
   {
-    const std::vector<int> order =
-      rtevtk::SlabVisibilityOrder(zLo, zHi, cam.parallel != 0, cam.eye.z, cam.forward.z);
-    ok = rtevtk::CompositeImages(
-      slab.parallel, order, image.width, image.height, image.radiance, image.opacity, message);
-    if (!rtevtk::AgreeAll(slab.parallel, ok))
+    ok = run.Composite();
+    if (!rtevtk::AgreeAll(run.Slab.parallel, ok))
     {
-      vtkErrorMacro(<< rtevtk::FailureMessage(slab.parallel, ok, message));
+      vtkErrorMacro(<< rtevtk::FailureMessage(run.Slab.parallel, ok, run.Message));
       return 0;
     }
-    if (slab.parallel.rank != 0)
+    if (run.Slab.parallel.rank != 0)
     {
       // the composited image lives on rank 0
-      output->SetExtent(0, -1, 0, -1, 0, -1);
+      run.Output->SetExtent(0, -1, 0, -1, 0, -1);
+      rtevtk::ClearReport(this);
       return 1;
     }
   }
-
-  int extent[6] = { 0, image.width - 1, 0, image.height - 1, 0, 0 };
-  output->SetExtent(extent);
-  output->SetSpacing(1.0, 1.0, 1.0);
-  output->SetOrigin(0.0, 0.0, 0.0);
-  const std::size_t pixels = static_cast<std::size_t>(image.width) * image.height;
-  vtkPointData* pd = output->GetPointData();
-  rtevtk::AddArray(pd, "Radiance", image.radiance.data(), pixels, 1, scale);
-  rtevtk::AddArray(pd, "Opacity", image.opacity.data(), pixels, 1, 1.0);
-  double exposureUsed = 0.0;
-  const std::vector<unsigned char> rgb = rte::ToneMap(image,
-    this->Exposure > 0.0 ? this->Exposure * scale : 0.0, this->Gamma, &exposureUsed);
-  vtkNew<vtkUnsignedCharArray> color;
-  color->SetName("Color");
-  color->SetNumberOfComponents(3);
-  color->SetNumberOfTuples(static_cast<vtkIdType>(pixels));
-  std::copy(rgb.begin(), rgb.end(), color->GetPointer(0));
-  pd->AddArray(color);
-  pd->SetActiveScalars("Color");
-
-  vtkFieldData* fd = output->GetFieldData();
-  rtevtk::SetFieldValue(fd, "Exposure", exposureUsed / scale);
-  rtevtk::SetFieldString(fd, "VolumeRenderBackend", backend->Description());
-  rtevtk::SetFieldString(fd, "RenderedEffects", includeMedia ? "direct + single scattering + media term"
-      : "direct + single scattering (no media term)");
-  rtevtk::SetFieldValue(fd, "NumberOfRanks", slab.parallel.size);
-  if (slab.parallel.distributed)
-    rtevtk::SetFieldString(fd, "ImageCompositor", rtevtk::ImageCompositorName());
-  rtevtk::SetFieldValue(fd, "VolumeRenderSeconds",
-    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  run.WriteImage();
   rtevtk::ClearReport(this);
   this->UpdateProgress(1.0);
   return 1;

@@ -104,6 +104,7 @@ protected:
   int Backend = 0;
 
 private:
+  struct Run; // RequestData's steps (vtkRTEVolumeRender.cxx)
   vtkRTEVolumeRender(const vtkRTEVolumeRender&) = delete;
   void operator=(const vtkRTEVolumeRender&) = delete;
 };
