@@ -1,28 +1,14 @@
 #include "vtkSMRTEArrayListDomain.h"
 
-#include "vtkDataObject.h"
 #include "vtkObjectFactory.h"
-#include "vtkPVArrayInformation.h"
-#include "vtkPVDataInformation.h"
-#include "vtkPVDataSetAttributesInformation.h"
 #include "vtkPVXMLElement.h"
 #include "vtkSMPropertyHelper.h"
-#include "vtkSMVectorProperty.h"
 
 vtkStandardNewMacro(vtkSMRTEArrayListDomain);
 
-namespace
-{
-std::string Attribute(vtkPVXMLElement* element, const char* name)
-{
-  const char* value = element->GetAttribute(name);
-  return value ? value : "";
-}
-} // namespace
-
 int vtkSMRTEArrayListDomain::ReadXMLAttributes(vtkSMProperty* property, vtkPVXMLElement* element)
 {
-  this->DefaultArray = Attribute(element, "default_array");
+  this->DefaultArray = element->GetAttribute("default_array") ? element->GetAttribute("default_array") : "";
   return this->Superclass::ReadXMLAttributes(property, element);
 }
 

@@ -1,29 +1,17 @@
 #include "vtkSMRTEArrayPresentDomain.h"
 
-#include "vtkDataObject.h"
 #include "vtkObjectFactory.h"
-#include "vtkPVArrayInformation.h"
 #include "vtkPVDataInformation.h"
 #include "vtkPVDataSetAttributesInformation.h"
 #include "vtkPVXMLElement.h"
 #include "vtkSMPropertyHelper.h"
-#include "vtkSMVectorProperty.h"
 
 vtkStandardNewMacro(vtkSMRTEArrayPresentDomain);
-
-namespace
-{
-std::string Attribute(vtkPVXMLElement* element, const char* name)
-{
-  const char* value = element->GetAttribute(name);
-  return value ? value : "";
-}
-} // namespace
 
 int vtkSMRTEArrayPresentDomain::ReadXMLAttributes(
   vtkSMProperty* property, vtkPVXMLElement* element)
 {
-  this->Array = Attribute(element, "array");
+  this->Array = element->GetAttribute("array") ? element->GetAttribute("array") : "";
   return this->Superclass::ReadXMLAttributes(property, element);
 }
 

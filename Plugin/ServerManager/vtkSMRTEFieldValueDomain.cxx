@@ -11,18 +11,9 @@
 
 vtkStandardNewMacro(vtkSMRTEFieldValueDomain);
 
-namespace
-{
-std::string Attribute(vtkPVXMLElement* element, const char* name)
-{
-  const char* value = element->GetAttribute(name);
-  return value ? value : "";
-}
-} // namespace
-
 int vtkSMRTEFieldValueDomain::ReadXMLAttributes(vtkSMProperty* property, vtkPVXMLElement* element)
 {
-  this->Array = Attribute(element, "array");
+  this->Array = element->GetAttribute("array") ? element->GetAttribute("array") : "";
   return this->Superclass::ReadXMLAttributes(property, element);
 }
 
