@@ -3,7 +3,7 @@
 # ParaView), run the GPU tests, the acceleration benchmark on CUDA (the correction solved on the
 # device) and on the CPU backend (all cores) in the same run, and rte_bench (the bare sweep
 # against the sweeps inside RunFCCIteration).
-#   bash Kernels/bench/run_device_accel.sh build|tests|cuda|cpu|bench|all|lean [scenes]
+#   bash Kernels/bench/run_device_accel.sh build|tests|cuda|cpu|bench|all|lean|mini [scenes]
 # Results land in $OUT (or ./device-out), at most 7 files; the build goes to build-device/ (kept
 # between calls while the machine stays warm). Each step is bounded by `timeout` so that a slow
 # step cannot take the others' results with it.
@@ -51,6 +51,14 @@ case "$STEP" in
     T_ACCEL=80 bash "$0" cuda a050,a090,a099,a100,cloud
     T_ACCEL=100 bash "$0" cpu a050,a090,a099,a100
     T_BENCH=40 bash "$0" bench 128x128x64,256x256x256
+    ;;
+  mini)
+    # the least that checks the CUDA code paths never run yet (device-side correction,
+    # fixed-order residual): two test programs, no benchmark
+    BUILD_TARGETS="rte_test_acceleration rte_test_physics" bash "$0" build || exit 1
+    (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout ${T_TESTS:-150} ctest -j2 --output-on-failure \
+      -R "Acceleration.CUDA|Physics.CUDA") > "$OUT/ctest.log" 2>&1
+    grep -E "tests passed|Failed|Passed|FAIL|bytes per point|iterations|reproducible" "$OUT/ctest.log" | head -60 | tee -a "$SUMMARY"
     ;;
   lean)
     # the least that shows the device-side correction: its tests, the CUDA benchmark against the
