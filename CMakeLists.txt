@@ -61,8 +61,13 @@ if (RTE_BUILD_PLUGIN)
       MODULE_DESTINATION "${CMAKE_INSTALL_LIBDIR}/rte-python"
       LIBRARY_DESTINATION "${CMAKE_INSTALL_LIBDIR}"
       CMAKE_DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/rte")
-    file(WRITE "${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}/rte-python/rtevtk/__init__.py"
+    set(rte_python_init "${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}/rte-python/rtevtk/__init__.py")
+    file(WRITE "${rte_python_init}"
       "\"\"\"The radiative-transfer VTK filters (RadiativeTransferFilters) for plain VTK Python.\"\"\"\n")
+    install(FILES "${rte_python_init}" DESTINATION "${CMAKE_INSTALL_LIBDIR}/rte-python/rtevtk")
+    # installed, the module finds the filters' library in the plugin's folder
+    set_target_properties(RadiativeTransferFiltersPython PROPERTIES INSTALL_RPATH
+      "$ORIGIN/../../paraview-${ParaView_VERSION_MAJOR}.${ParaView_VERSION_MINOR}/plugins/RadiativeTransfer")
   endif ()
 endif ()
 

@@ -10,7 +10,8 @@
 # (so the positive check cannot pass by accident); with PV_PLUGIN_PATH set to the installed
 # plugin's folder pvbatch loads it from the prefix, and the Initial Approximation's output has
 # the point array DirectFluence, finite, non-negative and not all zero. The prefix is removed
-# afterwards (kept with RTE_KEEP_INSTALL=1).
+# afterwards (kept with RTE_KEEP_INSTALL=1). The installed plain-VTK package rtevtk (when built)
+# must import and run from the prefix alone.
 set -u
 
 build=""
@@ -122,4 +123,17 @@ rc=$?
 echo "$out"
 [ $rc -eq 0 ] || fail "pvbatch exited with $rc"
 echo "$out" | grep -qx "PASS" || fail "the snippet did not report PASS"
+
+# the plain-VTK Python package (built by default): importable from the prefix alone, with
+# Debian's python3 and no LD_LIBRARY_PATH
+pydir="$(find "$prefix" -type d -name rte-python | head -1)"
+if [ -n "$pydir" ]; then
+  echo "== /usr/bin/python3 with PYTHONPATH=$pydir (plain VTK, the installed package)"
+  PYTHONPATH="$pydir" env -u LD_LIBRARY_PATH /usr/bin/python3 -c "
+from rtevtk.RadiativeTransferFilters import vtkRTESceneSource
+s = vtkRTESceneSource(); s.SetDimensions(6, 5, 4); s.Update()
+n = s.GetOutput().GetNumberOfPoints()
+assert n == 120, n
+print('ok   installed rtevtk package runs RTE Scene: %d points' % n)" || fail "the installed rtevtk package does not import or run"
+fi
 echo "Plugin.Install passed"
