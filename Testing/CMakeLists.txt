@@ -122,6 +122,16 @@ if (RTE_WRAP_PYTHON)
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 endif ()
 
+# Upstreams other than RTE Scene (a .pvti in pieces, ExtractSubset) under mpirun -np 2 and 4:
+# the solution equals the one-rank run's
+add_test(NAME Distributed.Upstream
+  COMMAND "${RTE_SYSTEM_PYTHON}" "${rte_python_dir}/test_upstream.py"
+          --plugin "$<TARGET_FILE:RadiativeTransfer>" --pvbatch "${RTE_PVBATCH}"
+          --mpiexec "${RTE_MPIEXEC}" --work "${rte_work_dir}"
+  WORKING_DIRECTORY "${rte_work_dir}")
+set_tests_properties(Distributed.Upstream PROPERTIES TIMEOUT 600 LABELS "distributed"
+  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+
 # Fault injection under MPI: mpirun -np 2, 4 pvbatch with one rank's backend failing on purpose
 add_test(NAME Distributed.FaultInjection
   COMMAND "${RTE_SYSTEM_PYTHON}" "${rte_python_dir}/test_fault_injection.py"
