@@ -397,7 +397,25 @@ struct vtkRTEInitialApproximation::Run
                       "ExtinctionArray for a distributed run";
       return false;
     }
+    this->WarnConstantsNotUsed();
     return true;
+  }
+
+  // UseAlbedoArray / UseAnisotropyArray default to on where the input has arrays of those
+  // names (Plugin/ServerManager's domains): a constant set beside them is not used, so say so
+  void WarnConstantsNotUsed() const
+  {
+    if (this->Slab.parallel.rank != 0)
+      return;
+    // the constants' defaults (vtkRTEInitialApproximation.h)
+    if (F->UseAlbedoArray && F->Albedo != 0.9)
+      vtkWarningWithObjectMacro(F, << "Albedo is " << F->Albedo << " but UseAlbedoArray is on, so "
+                                   "AlbedoArray gives the albedo and the constant is not used "
+                                   "(set UseAlbedoArray to 0 to use it)");
+    if (F->UseAnisotropyArray && F->Anisotropy != 0.0)
+      vtkWarningWithObjectMacro(F, << "Anisotropy is " << F->Anisotropy << " but UseAnisotropyArray "
+                                   "is on, so AnisotropyArray gives g and the constant is not used "
+                                   "(set UseAnisotropyArray to 0 to use it)");
   }
 
   // 1a. the Accuracy preset and the grid refinement (the output is then the refined grid)

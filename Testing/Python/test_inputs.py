@@ -71,6 +71,17 @@ rtetest.check(np.allclose(list(init.LightPosition), suggested) and abs(init.Ligh
               "defaults from the data: the main light at SuggestedLightPosition, SuggestedLightPower",
               (list(init.LightPosition), init.LightPower), (suggested, power))
 Delete(init)
+# a constant set beside the array the default turned on is not used: a warning says so
+def make_with_constant():
+    p = RTEInitialApproximation(Input=scene, Albedo=0.5)
+    p.UpdatePipeline()
+    return p
+init, text = rtetest.run_captured(make_with_constant)
+rtetest.check(int(init.UseAlbedoArray) == 1 and "Albedo is 0.5 but UseAlbedoArray is on" in text,
+              "Albedo set beside the default-on AlbedoArray: warned that the constant is not used",
+              (int(init.UseAlbedoArray), "warned" if "Albedo is 0.5 but UseAlbedoArray is on" in text else "silent"),
+              (1, "warned"))
+Delete(init)
 # an input without those: Extinction by name only, the constants, the light at the centre
 cube = RTEScene(Scene="Homogeneous cube", Dimensions=[10, 12, 14])
 plain = PassArrays(Input=cube, PointDataArrays=["Extinction"])
