@@ -13,6 +13,7 @@ endif ()
 # closed form and energy conservation; MCX-CL (pmcxcl, installed into .mcx/ by setup.sh when
 # PyPI is reachable; skipped, 77, without it) against the voxel Monte Carlo.
 find_program(RTE_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+
 add_test(NAME Reference.VoxelMC COMMAND "${RTE_SYSTEM_PYTHON}"
   "${CMAKE_CURRENT_SOURCE_DIR}/Python/ref_check_voxel_mc.py"
   --mc-voxel "$<TARGET_FILE:rte_mc_voxel>" --mc "$<TARGET_FILE:rte_mc_reference>"
@@ -86,6 +87,18 @@ function (rte_add_pvbatch_test name script)
   endif ()
 endfunction ()
 
+# rte_add_mpi_test(NAME script TIMEOUT LABELS [ARGS ...]): a driver run by Debian's python3 that
+# starts mpirun itself, with the plugin, pvbatch and mpiexec (oversubscribed, as root)
+function (rte_add_mpi_test name script timeout labels)
+  add_test(NAME "${name}"
+    COMMAND "${RTE_SYSTEM_PYTHON}" "${rte_python_dir}/${script}" ${ARGN}
+            --plugin "$<TARGET_FILE:RadiativeTransfer>" --pvbatch "${RTE_PVBATCH}"
+            --mpiexec "${RTE_MPIEXEC}" --work "${rte_work_dir}"
+    WORKING_DIRECTORY "${rte_work_dir}")
+  set_tests_properties("${name}" PROPERTIES TIMEOUT ${timeout} LABELS "${labels}"
+    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+endfunction ()
+
 rte_add_pvbatch_test(Physics.PureAbsorber test_absorber.py)
 rte_add_pvbatch_test(Physics.EnergyBalance test_energy_balance.py)
 rte_add_pvbatch_test(Physics.MonteCarlo test_monte_carlo.py ARGS --mc "$<TARGET_FILE:rte_mc_reference>")
@@ -101,45 +114,20 @@ endforeach ()
 # Distributed runs: mpirun -np 1, 2, 4 pvbatch (oversubscribed), driven by Debian's python3
 find_program(RTE_MPIEXEC NAMES mpiexec mpirun REQUIRED)
 find_program(RTE_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
-add_test(NAME Distributed.Slabs
-  COMMAND "${RTE_SYSTEM_PYTHON}" "${rte_python_dir}/test_distributed.py"
-          --plugin "$<TARGET_FILE:RadiativeTransfer>" --pvbatch "${RTE_PVBATCH}"
-          --mpiexec "${RTE_MPIEXEC}" --work "${rte_work_dir}"
-  WORKING_DIRECTORY "${rte_work_dir}")
-set_tests_properties(Distributed.Slabs PROPERTIES TIMEOUT 1200 LABELS "distributed"
-  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+rte_add_mpi_test(Distributed.Slabs test_distributed.py 1200 "distributed")
 
 # The filters from plain VTK Python (no paraview.simple, no plugin), 1 process and mpirun -np 2,
 # against the plugin's pipeline (pvbatch, 1 and 2 ranks: IceT against the VTK-only compositor)
 if (RTE_WRAP_PYTHON)
-  add_test(NAME Plugin.PlainVTK
-    COMMAND "${RTE_SYSTEM_PYTHON}" "${rte_python_dir}/test_plain_vtk.py"
-            --rte-python "${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}/rte-python"
-            --plugin "$<TARGET_FILE:RadiativeTransfer>" --pvbatch "${RTE_PVBATCH}"
-            --mpiexec "${RTE_MPIEXEC}" --work "${rte_work_dir}"
-    WORKING_DIRECTORY "${rte_work_dir}")
-  set_tests_properties(Plugin.PlainVTK PROPERTIES TIMEOUT 600 LABELS "distributed;plugin"
-    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+  rte_add_mpi_test(Plugin.PlainVTK test_plain_vtk.py 600 "distributed;plugin" --rte-python "${CMAKE_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}/rte-python")
 endif ()
 
 # Upstreams other than RTE Scene (a .pvti in pieces, ExtractSubset) under mpirun -np 2 and 4:
 # the solution equals the one-rank run's
-add_test(NAME Distributed.Upstream
-  COMMAND "${RTE_SYSTEM_PYTHON}" "${rte_python_dir}/test_upstream.py"
-          --plugin "$<TARGET_FILE:RadiativeTransfer>" --pvbatch "${RTE_PVBATCH}"
-          --mpiexec "${RTE_MPIEXEC}" --work "${rte_work_dir}"
-  WORKING_DIRECTORY "${rte_work_dir}")
-set_tests_properties(Distributed.Upstream PROPERTIES TIMEOUT 600 LABELS "distributed"
-  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+rte_add_mpi_test(Distributed.Upstream test_upstream.py 600 "distributed")
 
 # Fault injection under MPI: mpirun -np 2, 4 pvbatch with one rank's backend failing on purpose
-add_test(NAME Distributed.FaultInjection
-  COMMAND "${RTE_SYSTEM_PYTHON}" "${rte_python_dir}/test_fault_injection.py"
-          --plugin "$<TARGET_FILE:RadiativeTransfer>" --pvbatch "${RTE_PVBATCH}"
-          --mpiexec "${RTE_MPIEXEC}" --work "${rte_work_dir}"
-  WORKING_DIRECTORY "${rte_work_dir}")
-set_tests_properties(Distributed.FaultInjection PROPERTIES TIMEOUT 900 LABELS "distributed"
-  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+rte_add_mpi_test(Distributed.FaultInjection test_fault_injection.py 900 "distributed")
 
 # Abort from a progress observer, Ctrl-C (SIGINT) and TimeLimit in every long stage, driven by
 # Debian's python3 (it sends the signals)

@@ -20,3 +20,9 @@ def finish():
         print("%d check(s) failed: %s" % (len(FAILURES), "; ".join(FAILURES)))
         sys.exit(1)
     print("all checks passed")
+
+
+def rel(a, b):
+    """Relative L2 distance of a from b (numpy arrays)."""
+    import numpy as np
+    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))

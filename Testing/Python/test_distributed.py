@@ -29,7 +29,7 @@ ap.add_argument("--mpiexec", default="mpiexec")
 ap.add_argument("--work", default=".")
 args = ap.parse_args()
 here = os.path.dirname(os.path.abspath(__file__))
-from checks import check, finish  # noqa: E402
+from checks import check, finish, rel  # noqa: E402
 
 
 def run(ranks, tag, expect_errors=False, **kw):
@@ -81,10 +81,6 @@ def assemble(out, name):
                 full[ext[4] + k] = arr[k]
     layers = sorted(full)
     return np.stack([full[k] for k in layers]), layers
-
-
-def rel(a, b):
-    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))
 
 
 def compare(ref, out, label, tol, images=True):

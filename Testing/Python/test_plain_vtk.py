@@ -29,14 +29,7 @@ ap.add_argument("--work", required=True)
 args = ap.parse_args()
 here = os.path.dirname(os.path.abspath(__file__))
 work = os.path.join(args.work, "plain_vtk")
-failures = []
-
-
-def check(ok, what, measured, tolerance):
-    print("%s %s: measured %s, tolerance %s" % ("ok  " if ok else "FAIL", what, measured, tolerance))
-    sys.stdout.flush()
-    if not ok:
-        failures.append(what)
+from checks import FAILURES, check, finish, rel  # noqa: E402
 
 
 def run(cmd, label):
@@ -56,10 +49,6 @@ def load(name):
     return info, [np.load(os.path.join(d, "image_%d.npy" % v)).astype(np.float64) for v in range(2)]
 
 
-def rel(a, b):
-    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))
-
-
 mpi = [args.mpiexec, "--oversubscribe", "-np", "2"]
 plain = [sys.executable, os.path.join(here, "plain_vtk_run.py"), "--rte-python", args.rte_python]
 run(plain + ["--out", os.path.join(work, "plain1")], "plain VTK, 1 process")
@@ -68,7 +57,7 @@ pv = [args.pvbatch, os.path.join(here, "dist_run.py"), "--plugin", args.plugin]
 run(pv + ["--out", os.path.join(work, "plugin1")], "plugin, pvbatch 1 rank")
 run(mpi + pv + ["--out", os.path.join(work, "plugin2")], "plugin, mpirun -np 2 pvbatch")
 
-if not failures:
+if not FAILURES:
     i1, p1 = load("plain1")
     i2, p2 = load("plain2")
     j1, q1 = load("plugin1")
@@ -88,5 +77,4 @@ if not failures:
         e = rel(q2[v], p2[v])
         check(e <= 1e-6, "view %d: IceT vs gather compositor, 2 ranks (relative L2)" % v, "%.2e" % e, "1e-6")
 
-print("%d failure(s)" % len(failures))
-sys.exit(1 if failures else 0)
+finish()

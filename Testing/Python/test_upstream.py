@@ -26,7 +26,7 @@ ap.add_argument("--mpiexec", required=True)
 ap.add_argument("--work", required=True)
 args = ap.parse_args()
 here = os.path.dirname(os.path.abspath(__file__))
-from checks import check, finish  # noqa: E402
+from checks import check, finish, rel  # noqa: E402
 
 work = os.path.join(args.work, "upstream")
 os.makedirs(work, exist_ok=True)
@@ -47,10 +47,6 @@ w.Write()
 p = subprocess.run([args.pvbatch, writer], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=120)
 check(p.returncode == 0 and os.path.exists(os.path.join(work, "upstream_scene_3.vti")),
       "the .pvti in 4 pieces is written", p.returncode, 0)
-
-
-def rel(a, b):
-    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))
 
 
 for ranks in (1, 2, 4):
