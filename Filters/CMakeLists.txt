@@ -10,6 +10,6 @@ set(classes
 vtk_module_add_module(RadiativeTransfer::Filters
   CLASSES ${classes}
   SOURCES vtkRTEAdapter.cxx vtkRTEParallel.cxx vtkRTECompositing.cxx
-  HEADERS vtkRTEImageCompositor.h
+  HEADERS vtkRTEImageCompositor.h vtkRTEStageListener.h
   PRIVATE_HEADERS vtkRTEAdapter.h vtkRTEParallel.h vtkRTECompositing.h)
 vtk_module_link(RadiativeTransfer::Filters PRIVATE RTE::Kernels)

@@ -542,7 +542,9 @@ rte::ProgressFunction MakeProgress(vtkAlgorithm* algorithm, double begin, double
       algorithm->UpdateProgress(begin + (end - begin) * f);
       *last = std::make_pair(f, now);
     }
-    // a SIGINT (InterruptScope) stops the stage without touching the algorithm's flag; else
+    InterruptScope::Progress(); // the application's listener (vtkRTEStageListener.h)
+    // a SIGINT or RequestStop (InterruptScope) stops the stage without touching the
+    // algorithm's flag; else
     // VTK's protocol: this algorithm's AbortExecute flag or an upstream one's (the executive
     // then marks the output ABORTED and runs the filter again once whoever set it clears it)
     return !InterruptScope::Requested() && !algorithm->CheckAbort();
@@ -552,8 +554,10 @@ rte::ProgressFunction MakeProgress(vtkAlgorithm* algorithm, double begin, double
 namespace
 {
 volatile std::sig_atomic_t gInterrupted = 0;
+bool gStopRequested = false; // RequestStop (vtkRTEStageListener.h), for the open scope only
 int gScopes = 0; // open scopes (filters run on one thread; nested updates share the handler)
 void (*gPrevious)(int) = SIG_DFL;
+StageListener* gListener = nullptr;
 
 extern "C" void OnInterrupt(int)
 {
@@ -566,14 +570,27 @@ InterruptScope::InterruptScope()
   if (gScopes++ == 0)
   {
     gInterrupted = 0;
+    gStopRequested = false;
     void (*previous)(int) = std::signal(SIGINT, OnInterrupt);
     this->Installed = previous != SIG_ERR;
     gPrevious = this->Installed ? previous : SIG_DFL;
+    if (gListener)
+    {
+      gListener->StageStarted();
+    }
   }
 }
 
 InterruptScope::~InterruptScope()
 {
+  if (gScopes == 1)
+  {
+    gStopRequested = false;
+    if (gListener)
+    {
+      gListener->StageEnded();
+    }
+  }
   if (--gScopes == 0 && this->Installed)
   {
     std::signal(SIGINT, gPrevious);
@@ -590,7 +607,33 @@ InterruptScope::~InterruptScope()
 
 bool InterruptScope::Requested()
 {
-  return gInterrupted != 0;
+  return gInterrupted != 0 || gStopRequested;
+}
+
+void InterruptScope::Progress()
+{
+  if (gScopes > 0 && gListener)
+  {
+    gListener->StageProgress();
+  }
+}
+
+void SetStageListener(StageListener* listener)
+{
+  gListener = listener;
+}
+
+void RequestStop()
+{
+  if (gScopes > 0)
+  {
+    gStopRequested = true;
+  }
+}
+
+bool StageRunning()
+{
+  return gScopes > 0;
 }
 
 namespace

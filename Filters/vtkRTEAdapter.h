@@ -6,6 +6,7 @@
 #include "rte/Backend.h"
 #include "rte/Problem.h"
 #include "rte/Stages.h"
+#include "vtkRTEStageListener.h"
 
 #include <string>
 #include <vector>
@@ -132,8 +133,12 @@ public:
   ~InterruptScope();
   InterruptScope(const InterruptScope&) = delete;
   InterruptScope& operator=(const InterruptScope&) = delete;
-  // Whether a SIGINT came while a scope was open.
+  // Whether a SIGINT came, or RequestStop was called (vtkRTEStageListener.h), while a scope was
+  // open.
   static bool Requested();
+  // Tell the application's StageListener (vtkRTEStageListener.h) that the stage is at a
+  // progress check; MakeProgress's callbacks call it.
+  static void Progress();
 
 private:
   bool Installed = false;

@@ -294,7 +294,7 @@
       </DoubleVectorProperty>
       <DoubleVectorProperty name="TimeLimit" command="SetTimeLimit" number_of_elements="1" default_values="0">
         <DoubleRangeDomain name="range" min="0" />
-        <Documentation>Stop iterating after this many seconds, at the next residual, and keep the solution so far (the field data StopReason says TimeLimit). When the filter runs again with the same input and options (after TimeLimit or NumberOfIterations was changed), it continues that run where it stopped. 0: no limit. For pvbatch scripts and servers that must answer within a budget. Every stage of the suite also stops within about a second on VTK's abort flag and on Ctrl-C (SIGINT) in a pvbatch or pvpython terminal, failing as aborted; docs/Robustness.md says what happens next.</Documentation>
+        <Documentation>Stop iterating after this many seconds, at the next residual, and keep the solution so far (the field data StopReason says TimeLimit). When the filter runs again with the same input and options (after TimeLimit or NumberOfIterations was changed), it continues that run where it stopped. 0: no limit. For pvbatch scripts and servers that must answer within a budget. Every stage of the suite also stops within about a second on the GUI's abort button (builtin session), on VTK's abort flag and on Ctrl-C (SIGINT) in a pvbatch or pvpython terminal, failing as aborted; docs/Robustness.md says what happens next.</Documentation>
       </DoubleVectorProperty>
       <IntVectorProperty name="UseAccuracyPreset" command="SetUseAccuracyPreset" number_of_elements="1" default_values="1" panel_visibility="advanced">
         <BooleanDomain name="bool" />

@@ -1,6 +1,7 @@
 """GUI test: the `paraview` client (not pvbatch) loads the plugin, runs the three filters on a
 generated scene, shows the rendered image in its render view and saves a screenshot, which is
-compared with Testing/Data/Baseline/gui.png.
+compared with Testing/Data/Baseline/gui.png; then presses ParaView's abort button during a long
+FCCIteration (check_abort_button).
 
 Run it through Testing/Python/gui_run.sh (ctest: Plugin.GUI), which starts
 
@@ -160,6 +161,8 @@ def run(ns, status):
     sdiff = np.abs(shot_rgb - color).mean() if shot_rgb.shape == color.shape else float("inf")
     check(sdiff < 3.0, "screenshot shows the rendered image (mean abs difference)", "%.3f" % sdiff, "3.0")
 
+    check_abort_button(ns)
+
     if not os.path.exists(baseline):
         if os.environ.get("RTE_UPDATE_BASELINE") == "1" and all(c for c, _ in CHECKS):
             import shutil
@@ -179,6 +182,47 @@ def run(ns, status):
     status["diff"] = diff
     check(diff <= MAX_MEAN_DIFF, "screenshot vs baseline %s: mean absolute difference per channel "
           "(grey levels)" % os.path.basename(baseline), "%.3f" % diff, "%.1f" % MAX_MEAN_DIFF)
+
+
+PRESS_AFTER = 1.0    # seconds into FCCIteration when the test hook presses the abort button
+ABORT_LATENCY = 1.5  # seconds from the press to the stage's return (docs/Robustness.md: within 1 s)
+
+
+def check_abort_button(ns):
+    """ParaView's abort button stops a running stage (Plugin/Abort/pqRTEAbortButton): the
+    plugin's test hook posts a mouse press and release to the button PRESS_AFTER seconds into a
+    long FCCIteration, the way a user's click arrives; it does nothing unless the plugin enabled
+    the button and processes the GUI's events while the stage runs."""
+    import time
+    from paraview.simple import Delete
+    scene = ns["RTEScene"](Scene="Cloud", Dimensions=[64, 64, 48])
+    init = ns["RTEInitialApproximation"](Input=scene)
+    init.UpdatePipeline()
+    # tens of seconds of sweeps unless stopped (TimeLimit bounds a failing run)
+    fcc = ns["RTEFCCIteration"](Input=init, NumberOfIterations=100000, Tolerance=0.0,
+                                TimeLimit=20.0)
+    os.environ["RTE_TEST_PRESS_ABORT_AFTER"] = str(PRESS_AFTER)
+    try:
+        started = time.time()
+        fcc.UpdatePipeline()
+        seconds = time.time() - started
+    finally:
+        del os.environ["RTE_TEST_PRESS_ABORT_AFTER"]
+    # the output of the aborted update, without updating again
+    points = fcc.GetDataInformation().GetNumberOfPoints()
+    check(seconds <= PRESS_AFTER + ABORT_LATENCY,
+          "abort button pressed %.1f s into FCCIteration: the stage returned after (s)" % PRESS_AFTER,
+          "%.2f" % seconds, "%.1f" % (PRESS_AFTER + ABORT_LATENCY))
+    check(points == 0, "the aborted FCCIteration has no output (points)", points, 0)
+    # the pipeline works on: the stage runs again once a property changes
+    fcc.NumberOfIterations = 5
+    fcc.TimeLimit = 0.0
+    fcc.UpdatePipeline()
+    points = fcc.GetDataInformation().GetNumberOfPoints()
+    check(points == 64 * 64 * 48, "FCCIteration runs again after the abort (points)", points,
+          64 * 64 * 48)
+    for proxy in (fcc, init, scene):
+        Delete(proxy)
 
 
 def main(ns):
