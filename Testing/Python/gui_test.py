@@ -1,7 +1,7 @@
 """GUI test: the `paraview` client (not pvbatch) loads the plugin, runs the three filters on a
 generated scene, shows the rendered image in its render view and saves a screenshot, which is
-compared with Testing/Data/Baseline/gui.png; then presses ParaView's abort button during a long
-FCCIteration (check_abort_button).
+compared with Testing/Data/Baseline/gui.png; then presses ParaView's abort button during each long
+stage (check_abort_button).
 
 Run it through Testing/Python/gui_run.sh (ctest: Plugin.GUI), which starts
 
@@ -189,41 +189,60 @@ ABORT_LATENCY = 1.5  # seconds from the press to the stage's return (docs/Robust
 
 
 def check_abort_button(ns):
-    """ParaView's abort button stops a running stage (Plugin/Abort/pqRTEAbortButton): the
+    """ParaView's abort button stops each running stage (Plugin/Abort/pqRTEAbortButton): the
     plugin's test hook posts a mouse press and release to the button PRESS_AFTER seconds into a
-    long FCCIteration, the way a user's click arrives; it does nothing unless the plugin enabled
-    the button and processes the GUI's events while the stage runs."""
+    long stage, the way a user's click arrives; it does nothing unless the plugin enabled the
+    button and processes the GUI's events while the stage runs. Each stage is made long (tens of
+    seconds unless stopped; TimeLimit bounds a failing FCCIteration), then made cheap to show that
+    it runs again."""
     import time
     from paraview.simple import Delete
-    scene = ns["RTEScene"](Scene="Cloud", Dimensions=[64, 64, 48])
-    init = ns["RTEInitialApproximation"](Input=scene)
-    init.UpdatePipeline()
-    # tens of seconds of sweeps unless stopped (TimeLimit bounds a failing run)
-    fcc = ns["RTEFCCIteration"](Input=init, NumberOfIterations=100000, Tolerance=0.0,
-                                TimeLimit=20.0)
-    os.environ["RTE_TEST_PRESS_ABORT_AFTER"] = str(PRESS_AFTER)
-    try:
-        started = time.time()
-        fcc.UpdatePipeline()
-        seconds = time.time() - started
-    finally:
-        del os.environ["RTE_TEST_PRESS_ABORT_AFTER"]
-    # the output of the aborted update, without updating again
-    points = fcc.GetDataInformation().GetNumberOfPoints()
-    check(seconds <= PRESS_AFTER + ABORT_LATENCY,
-          "abort button pressed %.1f s into FCCIteration: the stage returned after (s)" % PRESS_AFTER,
-          "%.2f" % seconds, "%.1f" % (PRESS_AFTER + ABORT_LATENCY))
-    check(points == 0, "the aborted FCCIteration has no output (points)", points, 0)
-    # the pipeline works on: the stage runs again once a property changes
-    fcc.NumberOfIterations = 5
-    fcc.TimeLimit = 0.0
+    dims = [64, 64, 48]
+    nx, ny, nz = dims
+    scene = ns["RTEScene"](Scene="Cloud", Dimensions=dims)
+    scene.UpdatePipeline()
+    light = dict(LightPosition=[0.5 * nx, -0.3 * ny, 0.6 * nz], LightPower=100.0)
+    init = ns["RTEInitialApproximation"](Input=scene, **light)
+    fcc = ns["RTEFCCIteration"](Input=init, NumberOfIterations=20, Tolerance=0.0)
     fcc.UpdatePipeline()
-    points = fcc.GetDataInformation().GetNumberOfPoints()
-    check(points == 64 * 64 * 48, "FCCIteration runs again after the abort (points)", points,
-          64 * 64 * 48)
+    stages = [
+        ("InitialApproximation", lambda: ns["RTEInitialApproximation"](
+            Input=scene, RayMarchStep=0.05,
+            AdditionalLights=[0.2 * nx, 0.5 * ny, 0.5 * nz, 10.0, 0.8 * nx, 0.5 * ny, 0.5 * nz, 10.0],
+            **light),
+         dict(RayMarchStep=0.5, AdditionalLights=[]), nx * ny * nz),
+        ("FCCIteration", lambda: ns["RTEFCCIteration"](
+            Input=init, NumberOfIterations=100000, Tolerance=0.0, TimeLimit=20.0),
+         dict(NumberOfIterations=5, TimeLimit=0.0), nx * ny * nz),
+        ("VolumeRender", lambda: ns["RTEVolumeRender"](
+            Input=fcc, ImageResolution=[1600, 1200], SampleDistance=0.02),
+         dict(ImageResolution=[160, 120], SampleDistance=0.5), 160 * 120),
+    ]
+    for stage, make, cheap, rerun_points in stages:
+        proxy = make()
+        os.environ["RTE_TEST_PRESS_ABORT_AFTER"] = str(PRESS_AFTER)
+        try:
+            started = time.time()
+            proxy.UpdatePipeline()
+            seconds = time.time() - started
+        finally:
+            del os.environ["RTE_TEST_PRESS_ABORT_AFTER"]
+        # the output of the aborted update, without updating again
+        points = proxy.GetDataInformation().GetNumberOfPoints()
+        check(seconds <= PRESS_AFTER + ABORT_LATENCY,
+              "abort button pressed %.1f s into %s: the stage returned after (s)" % (PRESS_AFTER, stage),
+              "%.2f" % seconds, "%.1f" % (PRESS_AFTER + ABORT_LATENCY))
+        check(points == 0, "the aborted %s has no output (points)" % stage, points, 0)
+        # the pipeline works on: the stage runs again once a property changes
+        for name, value in cheap.items():
+            setattr(proxy, name, value)
+        proxy.UpdatePipeline()
+        points = proxy.GetDataInformation().GetNumberOfPoints()
+        check(points == rerun_points, "%s runs again after the abort (points)" % stage, points,
+              rerun_points)
+        Delete(proxy)
     for proxy in (fcc, init, scene):
         Delete(proxy)
-
 
 def main(ns):
     work = os.environ.get("RTE_WORK", ".")
