@@ -558,6 +558,8 @@ bool gStopRequested = false; // RequestStop (vtkRTEStageListener.h), for the ope
 int gScopes = 0; // open scopes (filters run on one thread; nested updates share the handler)
 void (*gPrevious)(int) = SIG_DFL;
 StageListener* gListener = nullptr;
+int gQuiet = 0; // open QuietStageScopes
+bool gToldStarted = false; // the listener was told of the open outermost scope
 
 extern "C" void OnInterrupt(int)
 {
@@ -574,7 +576,8 @@ InterruptScope::InterruptScope()
     void (*previous)(int) = std::signal(SIGINT, OnInterrupt);
     this->Installed = previous != SIG_ERR;
     gPrevious = this->Installed ? previous : SIG_DFL;
-    if (gListener)
+    gToldStarted = gListener && gQuiet == 0;
+    if (gToldStarted)
     {
       gListener->StageStarted();
     }
@@ -586,10 +589,11 @@ InterruptScope::~InterruptScope()
   if (gScopes == 1)
   {
     gStopRequested = false;
-    if (gListener)
+    if (gToldStarted && gListener)
     {
       gListener->StageEnded();
     }
+    gToldStarted = false;
   }
   if (--gScopes == 0 && this->Installed)
   {
@@ -612,10 +616,20 @@ bool InterruptScope::Requested()
 
 void InterruptScope::Progress()
 {
-  if (gScopes > 0 && gListener)
+  if (gScopes > 0 && gToldStarted && gListener)
   {
     gListener->StageProgress();
   }
+}
+
+QuietStageScope::QuietStageScope()
+{
+  ++gQuiet;
+}
+
+QuietStageScope::~QuietStageScope()
+{
+  --gQuiet;
 }
 
 void SetStageListener(StageListener* listener)

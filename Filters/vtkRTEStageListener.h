@@ -33,6 +33,18 @@ RADIATIVETRANSFERFILTERS_EXPORT void RequestStop();
 // Whether a filter of the suite is running in this process.
 RADIATIVETRANSFERFILTERS_EXPORT bool StageRunning();
 
+// While one is open, the listener is not told of the stages that run (a filter of the suite
+// run inside a render pass, by the RTE Volume representation: the GUI must not process events
+// there).
+class RADIATIVETRANSFERFILTERS_EXPORT QuietStageScope
+{
+public:
+  QuietStageScope();
+  ~QuietStageScope();
+  QuietStageScope(const QuietStageScope&) = delete;
+  QuietStageScope& operator=(const QuietStageScope&) = delete;
+};
+
 } // namespace rtevtk
 
 #endif

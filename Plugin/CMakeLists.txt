@@ -19,10 +19,11 @@ paraview_add_plugin(RadiativeTransfer
   REQUIRED_ON_CLIENT
   VERSION "${PROJECT_VERSION}"
   MODULES RadiativeTransfer::Filters RadiativeTransfer::ServerManager
-    RadiativeTransfer::Compositing
+    RadiativeTransfer::Compositing RadiativeTransfer::Representation
   MODULE_FILES "${PROJECT_SOURCE_DIR}/Filters/vtk.module"
     "${CMAKE_CURRENT_SOURCE_DIR}/ServerManager/vtk.module"
     "${CMAKE_CURRENT_SOURCE_DIR}/Compositing/vtk.module"
+    "${CMAKE_CURRENT_SOURCE_DIR}/Representation/vtk.module"
   SERVER_MANAGER_XML RadiativeTransfer.xml
   UI_INTERFACES ${rte_ui_interfaces}
   SOURCES ${rte_ui_sources})

@@ -436,4 +436,85 @@
       </Hints>
     </SourceProxy>
   </ProxyGroup>
+  <!-- The "RTE Volume" representation of the render view (Plugin/Representation). -->
+  <ProxyGroup name="representations">
+    <RepresentationProxy name="RTEVolumeRepresentation" class="vtkRTEVolumeRepresentation"
+                         processes="client|dataserver|renderserver" si_class="vtkSIProxy">
+      <Documentation short_help="The radiative transfer solution rendered at the view's camera.">
+        Renders the output of RTE FCC Iteration (or RTE Initial Approximation) with this suite's
+        renderer, the physics of RTE Volume Render, at the render view's camera and size, every
+        frame: orbit the view and the physically based image follows. It is drawn over the other
+        representations of the view (not depth-correct). One process only (the GUI's own session,
+        or pvbatch without MPI); on a pvserver with several ranks it draws nothing and warns:
+        use RTE Volume Render there.
+      </Documentation>
+      <InputProperty name="Input" command="SetInputConnection">
+        <DataTypeDomain name="input_type">
+          <DataType value="vtkImageData" />
+        </DataTypeDomain>
+        <Documentation>The solution to render.</Documentation>
+      </InputProperty>
+      <IntVectorProperty name="Visibility" command="SetVisibility" default_values="1" number_of_elements="1">
+        <BooleanDomain name="bool" />
+        <Documentation>Whether the representation is drawn.</Documentation>
+      </IntVectorProperty>
+      <DoubleVectorProperty name="RTEExposure" label="Exposure" command="SetExposure" number_of_elements="1" default_values="0.0">
+        <DoubleRangeDomain name="range" min="0.0" />
+        <Documentation>Tone mapping: (Exposure x radiance)^(1/Gamma). 0: automatic, so that the 99.5th percentile of each frame's radiance maps to white (the brightness then changes as the view moves; set a value to keep it).</Documentation>
+      </DoubleVectorProperty>
+      <DoubleVectorProperty name="RTEGamma" label="Gamma" command="SetGamma" number_of_elements="1" default_values="2.2">
+        <DoubleRangeDomain name="range" min="0.01" />
+        <Documentation>Display gamma of the tone mapping.</Documentation>
+      </DoubleVectorProperty>
+      <DoubleVectorProperty name="RTESampleDistance" label="Sample Distance" command="SetSampleDistance" number_of_elements="1" default_values="0.5">
+        <DoubleRangeDomain name="range" min="0.001" />
+        <Documentation>Distance between samples along a ray, in units of the smallest spacing (RTE Volume Render's SampleDistance). Larger is faster while orbiting.</Documentation>
+      </DoubleVectorProperty>
+      <IntVectorProperty name="RTEIncludeMediaTerm" label="Include Media Term" command="SetIncludeMediaTerm" number_of_elements="1" default_values="1">
+        <BooleanDomain name="bool" />
+        <Documentation>Include the media term (multiple scattering); off shows the direct term's single scattering only.</Documentation>
+      </IntVectorProperty>
+      <IntVectorProperty name="RTEBackend" label="Backend" command="SetBackend" number_of_elements="1" default_values="0" panel_visibility="advanced">
+        <EnumerationDomain name="enum">
+          <Entry value="0" text="Auto" />
+          <Entry value="1" text="CPU" />
+          <Entry value="2" text="OpenCL" />
+          <Entry value="3" text="CUDA" />
+        </EnumerationDomain>
+        <Documentation>Where the image is made (as RTE Volume Render's Backend).</Documentation>
+      </IntVectorProperty>
+      <IntVectorProperty name="RTEFramesMade" command="GetFramesMade" information_only="1" number_of_elements="1" default_values="0">
+        <SimpleIntInformationHelper />
+        <Documentation>Images made so far (a render at an unchanged camera, view size and input reuses the last one).</Documentation>
+      </IntVectorProperty>
+      <DoubleVectorProperty name="RTELastFrameSeconds" command="GetLastFrameSeconds" information_only="1" number_of_elements="1" default_values="0">
+        <SimpleDoubleInformationHelper />
+        <Documentation>Seconds the last render spent making its image (0 when it reused the previous one).</Documentation>
+      </DoubleVectorProperty>
+    </RepresentationProxy>
+    <Extension name="UniformGridRepresentation">
+      <RepresentationType subproxy="RTEVolumeRepresentation" text="RTE Volume" />
+      <SubProxy>
+        <Proxy name="RTEVolumeRepresentation" proxygroup="representations" proxyname="RTEVolumeRepresentation" />
+        <ShareProperties subproxy="SurfaceRepresentation">
+          <Exception name="Input" />
+          <Exception name="Visibility" />
+        </ShareProperties>
+        <ExposedProperties>
+          <PropertyGroup label="RTE Volume">
+            <Property name="RTEExposure" />
+            <Property name="RTEGamma" />
+            <Property name="RTESampleDistance" />
+            <Property name="RTEIncludeMediaTerm" />
+            <Property name="RTEBackend" />
+            <Property name="RTEFramesMade" />
+            <Property name="RTELastFrameSeconds" />
+            <Hints>
+              <PropertyWidgetDecorator type="GenericDecorator" mode="visibility" property="Representation" value="RTE Volume" />
+            </Hints>
+          </PropertyGroup>
+        </ExposedProperties>
+      </SubProxy>
+    </Extension>
+  </ProxyGroup>
 </ServerManagerConfiguration>
