@@ -37,6 +37,7 @@ namespace
 {
 ImageCompositor registeredCompositor = nullptr;
 const char* registeredName = "VTK gather";
+int gatherScopes = 0; // open GatherCompositingScopes
 constexpr int kTagImage = 58231;
 } // namespace
 
@@ -48,7 +49,17 @@ void SetImageCompositor(ImageCompositor compositor, const char* name)
 
 const char* ImageCompositorName()
 {
-  return registeredName;
+  return gatherScopes > 0 ? "VTK gather" : registeredName;
+}
+
+GatherCompositingScope::GatherCompositingScope()
+{
+  ++gatherScopes;
+}
+
+GatherCompositingScope::~GatherCompositingScope()
+{
+  --gatherScopes;
 }
 
 bool CompositeImages(const Parallel& parallel, const std::vector<int>& order, int width,
@@ -59,7 +70,7 @@ bool CompositeImages(const Parallel& parallel, const std::vector<int>& order, in
   {
     return true;
   }
-  if (registeredCompositor)
+  if (registeredCompositor && gatherScopes == 0)
   {
     return registeredCompositor(
       parallel.controller, order, width, height, radiance, opacity, message);

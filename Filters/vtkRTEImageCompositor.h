@@ -30,6 +30,18 @@ RADIATIVETRANSFERFILTERS_EXPORT void SetImageCompositor(ImageCompositor composit
                                                         const char* name);
 RADIATIVETRANSFERFILTERS_EXPORT const char* ImageCompositorName();
 
+// While one is open, VolumeRender composites with VTK's own messages even if a compositor is
+// registered: for a VolumeRender run inside a render pass (the RTE Volume representation), where
+// ParaView's own IceT compositing of the frame is under way.
+class RADIATIVETRANSFERFILTERS_EXPORT GatherCompositingScope
+{
+public:
+  GatherCompositingScope();
+  ~GatherCompositingScope();
+  GatherCompositingScope(const GatherCompositingScope&) = delete;
+  GatherCompositingScope& operator=(const GatherCompositingScope&) = delete;
+};
+
 } // namespace rtevtk
 
 #endif

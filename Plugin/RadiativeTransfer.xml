@@ -444,9 +444,10 @@
         Renders the output of RTE FCC Iteration (or RTE Initial Approximation) with this suite's
         renderer, the physics of RTE Volume Render, at the render view's camera and size, every
         frame: orbit the view and the physically based image follows. It is drawn over the other
-        representations of the view (not depth-correct). One process only (the GUI's own session,
-        or pvbatch without MPI); on a pvserver with several ranks it draws nothing and warns:
-        use RTE Volume Render there.
+        representations of the view (not depth-correct). On a pvserver or under mpirun each rank
+        renders its slab and the partial images are composited before the tone mapping, so the
+        frame equals the one-rank frame; there other geometry inside the medium's footprint shows
+        in front of it or not at all, by the ranks' order.
       </Documentation>
       <InputProperty name="Input" command="SetInputConnection">
         <DataTypeDomain name="input_type">

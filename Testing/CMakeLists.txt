@@ -157,6 +157,18 @@ add_test(NAME Distributed.PVServer
 set_tests_properties(Distributed.PVServer PROPERTIES TIMEOUT 600 LABELS "distributed"
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 
+# The RTE Volume representation on several ranks (mpirun pvbatch 2 and 4, pvserver -np 2)
+# against one rank, all under one X server
+add_test(NAME Distributed.Representation
+  COMMAND bash "${rte_python_dir}/xvfb_retry.sh" "${RTE_XVFB_RUN}" "${RTE_SYSTEM_PYTHON}"
+          "${rte_python_dir}/test_representation_dist.py"
+          --plugin "$<TARGET_FILE:RadiativeTransfer>" --pvbatch "${RTE_PVBATCH}"
+          --pvserver "${RTE_PVSERVER}" --pvpython "${RTE_PVPYTHON}" --mpiexec "${RTE_MPIEXEC}"
+          --work "${rte_work_dir}"
+  WORKING_DIRECTORY "${rte_work_dir}")
+set_tests_properties(Distributed.Representation PROPERTIES TIMEOUT 900
+  LABELS "distributed" RESOURCE_LOCK xvfb)
+
 # ---------------------------------------------------------------------------------------------
 # GUI and install tests (added by the GUI/install test work)
 #   Plugin.GUI: the real paraview client (not pvbatch) under Xvfb runs gui_test.py

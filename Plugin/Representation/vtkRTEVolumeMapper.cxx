@@ -1,5 +1,6 @@
 #include "vtkRTEVolumeMapper.h"
 
+#include "vtkRTEImageCompositor.h"
 #include "vtkRTEStageListener.h"
 #include "vtkRTEVolumeRender.h"
 
@@ -14,6 +15,7 @@
 #include "vtkPointData.h"
 #include "vtkRenderer.h"
 #include "vtkTextureObject.h"
+#include "vtkTrivialProducer.h"
 #include "vtkUnsignedCharArray.h"
 #include "vtk_glew.h"
 
@@ -27,6 +29,56 @@ vtkStandardNewMacro(vtkRTEVolumeMapper);
 vtkRTEVolumeMapper::vtkRTEVolumeMapper()
 {
   this->Image->SetCameraMode(1); // Custom: the view's camera
+  this->Image->SetInputConnection(this->Producer->GetOutputPort());
+}
+
+void vtkRTEVolumeMapper::SetWholeExtent(const int extent[6])
+{
+  if (!std::equal(extent, extent + 6, this->WholeExtent))
+  {
+    std::copy(extent, extent + 6, this->WholeExtent);
+    this->Modified();
+  }
+}
+
+void vtkRTEVolumeMapper::SetViewBackground(const double background[3],
+  const double background2[3], bool gradient)
+{
+  std::copy(background, background + 3, this->ViewBackground);
+  std::copy(background2, background2 + 3, this->ViewBackground2);
+  this->ViewGradient = gradient;
+}
+
+void vtkRTEVolumeMapper::SetRanks(int ranks, int rank)
+{
+  if (ranks != this->Ranks || rank != this->Rank)
+  {
+    this->Ranks = ranks;
+    this->Rank = rank;
+    this->Modified();
+  }
+}
+
+double* vtkRTEVolumeMapper::GetBounds()
+{
+  // the whole volume's bounds, the same on every rank (see the class comment)
+  vtkImageData* input = vtkImageData::SafeDownCast(this->GetDataSetInput());
+  const int* e = this->WholeExtent;
+  if (input && e[1] >= e[0] && e[3] >= e[2] && e[5] >= e[4])
+  {
+    const double* o = input->GetOrigin();
+    const double* sp = input->GetSpacing();
+    // the renderer's domain box: half a spacing beyond the outer lattice points (what it draws
+    // reaches that far; ParaView's compositing keeps only the pixels of the projected bounds)
+    for (int a = 0; a < 3; ++a)
+    {
+      const double lo = o[a] + sp[a] * (e[2 * a] - 0.5), hi = o[a] + sp[a] * (e[2 * a + 1] + 0.5);
+      this->WholeBounds[2 * a] = std::min(lo, hi);
+      this->WholeBounds[2 * a + 1] = std::max(lo, hi);
+    }
+    return this->WholeBounds;
+  }
+  return this->Superclass::GetBounds();
 }
 
 vtkRTEVolumeMapper::~vtkRTEVolumeMapper()
@@ -104,7 +156,9 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
   this->LastRenderSeconds = 0.0;
   vtkImageData* input = vtkImageData::SafeDownCast(this->GetDataSetInput());
   vtkOpenGLRenderWindow* win = vtkOpenGLRenderWindow::SafeDownCast(ren->GetRenderWindow());
-  if (!input || !win || input->GetNumberOfPoints() == 0)
+  const bool distributed = this->Ranks > 1;
+  // on one rank nothing to draw is a reason to stop; on several every rank takes part (collective)
+  if (!input || !win || (!distributed && input->GetNumberOfPoints() == 0))
   {
     return;
   }
@@ -118,9 +172,18 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
   // the image at the view's camera: vtkRTEVolumeRender does nothing when nothing changed
   vtkCamera* camera = ren->GetActiveCamera();
   vtkRTEVolumeRender* f = this->Image;
-  if (f->GetInput() != input)
+  if (this->Producer->GetOutputDataObject(0) != input)
   {
-    f->SetInputData(input);
+    this->Producer->SetOutput(input);
+  }
+  const int* e = this->WholeExtent;
+  if (e[1] >= e[0] && e[3] >= e[2] && e[5] >= e[4])
+  {
+    this->Producer->SetWholeExtent(this->WholeExtent);
+  }
+  else
+  {
+    this->Producer->SetWholeExtent(input->GetExtent());
   }
   f->SetCameraPosition(camera->GetPosition());
   f->SetCameraFocalPoint(camera->GetFocalPoint());
@@ -130,11 +193,20 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
   f->SetCameraParallelScale(camera->GetParallelScale());
   f->SetImageResolution(width, height);
   {
-    // an image made inside a render pass: the GUI's abort button must not process events here
+    // an image made inside a render pass: the GUI's abort button must not process events here,
+    // and ParaView's IceT is compositing the frame (the ranks' images go through VTK's messages)
     const rtevtk::QuietStageScope quiet;
+    const rtevtk::GatherCompositingScope gather;
     const auto t0 = std::chrono::steady_clock::now();
     const vtkMTimeType before = f->GetOutput()->GetMTime();
-    f->Update();
+    if (distributed)
+    {
+      f->UpdatePiece(this->Rank, this->Ranks, 0);
+    }
+    else
+    {
+      f->Update();
+    }
     if (f->GetOutput()->GetMTime() != before)
     {
       this->LastRenderSeconds =
@@ -153,26 +225,55 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
     return; // the filter reported why (bad input or options)
   }
 
-  // the image as a texture, premultiplied colour and opacity (uploaded when it changed)
+  // the image as a texture, premultiplied colour and opacity (uploaded when it changed). On
+  // several ranks the frame's compositing (IceT, 8 bits) does not keep premultiplied colours
+  // brighter than their opacity (a thin, bright medium), so rank 0 blends the image over the
+  // view's background itself and draws the medium's footprint opaque.
   if (!this->Texture)
   {
     this->Texture = vtkTextureObject::New();
   }
   this->Texture->SetContext(win);
+  // (ParaView's compositing of the frame renders the ranks over black and puts the view's
+  // background in afterwards, so the representation passes it: SetViewBackground)
+  double background[3], background2[3];
+  std::copy(this->ViewBackground, this->ViewBackground + 3, background);
+  std::copy(this->ViewBackground2, this->ViewBackground2 + 3, background2);
+  const bool gradient = this->ViewGradient;
   if (this->TextureTime != image->GetMTime() || this->Texture->GetWidth() != static_cast<unsigned>(width) ||
-    this->Texture->GetHeight() != static_cast<unsigned>(height))
+    this->Texture->GetHeight() != static_cast<unsigned>(height) ||
+    (distributed && (!std::equal(background, background + 3, this->DrawnBackground) ||
+      !std::equal(background2, background2 + 3, this->DrawnBackground2) ||
+      gradient != this->DrawnGradient)))
   {
     const std::size_t pixels = static_cast<std::size_t>(width) * height;
     std::vector<unsigned char> rgba(4 * pixels);
     const unsigned char* rgb = color->GetPointer(0);
     for (std::size_t p = 0; p < pixels; ++p)
     {
-      rgba[4 * p + 0] = rgb[3 * p + 0];
-      rgba[4 * p + 1] = rgb[3 * p + 1];
-      rgba[4 * p + 2] = rgb[3 * p + 2];
       const double a = std::min(1.0, std::max(0.0, opacity->GetTuple1(static_cast<vtkIdType>(p))));
-      rgba[4 * p + 3] = static_cast<unsigned char>(std::lround(255.0 * a));
+      if (!distributed)
+      {
+        rgba[4 * p + 0] = rgb[3 * p + 0];
+        rgba[4 * p + 1] = rgb[3 * p + 1];
+        rgba[4 * p + 2] = rgb[3 * p + 2];
+        rgba[4 * p + 3] = static_cast<unsigned char>(std::lround(255.0 * a));
+        continue;
+      }
+      const bool footprint = a > 0.0 || rgb[3 * p] || rgb[3 * p + 1] || rgb[3 * p + 2];
+      // the background behind this pixel: a colour, or a gradient from bottom to top
+      const double t = height > 1 ? static_cast<double>(p / width) / (height - 1) : 0.0;
+      for (int c = 0; c < 3; ++c)
+      {
+        const double b = gradient ? (1.0 - t) * background[c] + t * background2[c] : background[c];
+        const double v = rgb[3 * p + c] + (1.0 - a) * 255.0 * b;
+        rgba[4 * p + c] = footprint ? static_cast<unsigned char>(std::min(255.0, std::max(0.0, std::round(v)))) : 0;
+      }
+      rgba[4 * p + 3] = footprint ? 255 : 0;
     }
+    std::copy(background, background + 3, this->DrawnBackground);
+    std::copy(background2, background2 + 3, this->DrawnBackground2);
+    this->DrawnGradient = gradient;
     this->Texture->SetMinificationFilter(vtkTextureObject::Nearest);
     this->Texture->SetMagnificationFilter(vtkTextureObject::Nearest);
     this->Texture->SetWrapS(vtkTextureObject::ClampToEdge);

@@ -11,6 +11,15 @@
  *
  * Not depth-correct: the volume is drawn over the opaque geometry of the view (ParaView draws
  * volumes after it), also where that geometry is in front of the medium.
+ *
+ * Distributed (a pvserver or mpirun pvbatch, one slab per rank, as FCCIteration left them): every
+ * rank renders its slab and the ranks' partial images are composited in visibility order in
+ * float before the tone mapping (vtkRTEVolumeRender's own distributed render); rank 0 draws the
+ * image (blended over the view's background by itself, opaque where the medium is: the frame's
+ * 8-bit compositing does not keep premultiplied colours brighter than their opacity), the other
+ * ranks nothing, and ParaView's compositing of the frame carries it. So Render
+ * is collective: every rank must render every frame, which the bounds make sure of (the whole
+ * volume's on every rank, so that no rank culls the volume while another draws it).
  */
 #ifndef vtkRTEVolumeMapper_h
 #define vtkRTEVolumeMapper_h
@@ -23,6 +32,7 @@
 
 class vtkRTEVolumeRender;
 class vtkTextureObject;
+class vtkTrivialProducer;
 class vtkWindow;
 
 class RADIATIVETRANSFERREPRESENTATION_EXPORT vtkRTEVolumeMapper : public vtkAbstractVolumeMapper
@@ -33,6 +43,17 @@ public:
   void PrintSelf(ostream& os, vtkIndent indent) override;
 
   void Render(vtkRenderer* ren, vtkVolume* vol) override;
+  double* GetBounds() override;
+  using Superclass::GetBounds;
+
+  /// The whole grid's extent (the pipeline's WHOLE_EXTENT): the input is this rank's slab of it.
+  /// Empty (the default): the input is the whole grid.
+  void SetWholeExtent(const int extent[6]);
+  /// Number of ranks rendering together (1: this process alone) and this one's index.
+  void SetRanks(int ranks, int rank);
+  /// The view's background (a colour, or a gradient from `background` at the bottom to
+  /// `background2` at the top), which rank 0 blends the image over when several ranks render.
+  void SetViewBackground(const double background[3], const double background2[3], bool gradient);
   void ReleaseGraphicsResources(vtkWindow*) override;
 
   ///@{
@@ -66,8 +87,19 @@ protected:
 
 private:
   vtkNew<vtkRTEVolumeRender> Image;
+  vtkNew<vtkTrivialProducer> Producer; // the input, with the whole extent of the grid
+  int WholeExtent[6] = { 0, -1, 0, -1, 0, -1 };
+  int Ranks = 1;
+  int Rank = 0;
+  double WholeBounds[6] = { 0.0, -1.0, 0.0, -1.0, 0.0, -1.0 };
   vtkTextureObject* Texture = nullptr;
   vtkMTimeType TextureTime = 0; // the filter output's MTime when the texture was uploaded
+  double DrawnBackground[3] = { -1.0, -1.0, -1.0 }; // the view's background the texture has
+  double DrawnBackground2[3] = { -1.0, -1.0, -1.0 };
+  bool DrawnGradient = false;
+  double ViewBackground[3] = { 0.0, 0.0, 0.0 };
+  double ViewBackground2[3] = { 0.0, 0.0, 0.0 };
+  bool ViewGradient = false;
 
   vtkRTEVolumeMapper(const vtkRTEVolumeMapper&) = delete;
   void operator=(const vtkRTEVolumeMapper&) = delete;

@@ -10,7 +10,10 @@
 #include "vtkObjectFactory.h"
 #include "vtkPVRenderView.h"
 #include "vtkRenderer.h"
+#include "vtkStreamingDemandDrivenPipeline.h"
 #include "vtkVolume.h"
+
+#include <algorithm>
 
 vtkStandardNewMacro(vtkRTEVolumeRepresentation);
 
@@ -73,15 +76,33 @@ int vtkRTEVolumeRepresentation::RequestData(
 {
   vtkMath::UninitializeBounds(this->DataBounds);
   this->Cache = nullptr;
+  this->WholeExtent[0] = this->WholeExtent[2] = this->WholeExtent[4] = 0;
+  this->WholeExtent[1] = this->WholeExtent[3] = this->WholeExtent[5] = -1;
   if (inputVector[0]->GetNumberOfInformationObjects() == 1)
   {
+    vtkStreamingDemandDrivenPipeline::GetWholeExtent(
+      inputVector[0]->GetInformationObject(0), this->WholeExtent);
     if (vtkImageData* input = vtkImageData::GetData(inputVector[0], 0))
     {
       this->Cache = vtkSmartPointer<vtkImageData>::New();
       this->Cache->ShallowCopy(input);
-      if (this->Cache->GetNumberOfPoints() > 0)
+      // the renderer's domain box reaches half a spacing beyond the outer lattice points
+      const double* o = this->Cache->GetOrigin();
+      const double* sp = this->Cache->GetSpacing();
+      const int* ext = this->Cache->GetExtent();
+      for (int a = 0; a < 3; ++a)
       {
-        this->Cache->GetBounds(this->DataBounds);
+        double lo = o[a] + sp[a] * (this->WholeExtent[2 * a] - 0.5);
+        double hi = o[a] + sp[a] * (this->WholeExtent[2 * a + 1] + 0.5);
+        this->WholeBounds[2 * a] = std::min(lo, hi);
+        this->WholeBounds[2 * a + 1] = std::max(lo, hi);
+        if (this->Cache->GetNumberOfPoints() > 0)
+        {
+          lo = o[a] + sp[a] * (ext[2 * a] - 0.5);
+          hi = o[a] + sp[a] * (ext[2 * a + 1] + 0.5);
+          this->DataBounds[2 * a] = std::min(lo, hi);
+          this->DataBounds[2 * a + 1] = std::max(lo, hi);
+        }
       }
     }
   }
@@ -95,6 +116,8 @@ int vtkRTEVolumeRepresentation::ProcessViewRequest(
   {
     return 0;
   }
+  vtkMultiProcessController* controller = vtkMultiProcessController::GetGlobalController();
+  const int ranks = controller ? controller->GetNumberOfProcesses() : 1;
   if (request_type == vtkPVView::REQUEST_UPDATE())
   {
     vtkPVRenderView::SetPiece(inInfo, this, this->Cache);
@@ -102,6 +125,14 @@ int vtkRTEVolumeRepresentation::ProcessViewRequest(
     vtkPVRenderView::SetDeliverToClientAndRenderingProcesses(inInfo, this, false, false);
     vtkPVRenderView::SetGeometryBounds(inInfo, this, this->DataBounds);
     vtkPVRenderView::SetRequiresDistributedRendering(inInfo, this, true);
+    if (ranks > 1)
+    {
+      // translucent: ParaView composites the ranks' frames in visibility order (rank 0 holds
+      // the whole image, the others transparent pixels)
+      outInfo->Set(vtkPVRenderView::NEED_ORDERED_COMPOSITING(), 1);
+      vtkPVRenderView::SetOrderedCompositingConfiguration(
+        inInfo, this, vtkPVRenderView::USE_BOUNDS_FOR_REDISTRIBUTION, this->WholeBounds);
+    }
   }
   else if (request_type == vtkPVView::REQUEST_UPDATE_LOD())
   {
@@ -109,23 +140,16 @@ int vtkRTEVolumeRepresentation::ProcessViewRequest(
   }
   else if (request_type == vtkPVView::REQUEST_RENDER())
   {
-    vtkMultiProcessController* controller = vtkMultiProcessController::GetGlobalController();
-    const int ranks = controller ? controller->GetNumberOfProcesses() : 1;
-    if (ranks > 1)
+    this->Mapper->SetWholeExtent(this->WholeExtent);
+    if (vtkPVRenderView* rview = vtkPVRenderView::SafeDownCast(this->GetView()))
     {
-      if (!this->WarnedRanks && controller->GetLocalProcessId() == 0)
-      {
-        vtkWarningMacro("The RTE Volume representation renders in one process only; this server "
-                        "has "
-          << ranks << " ranks: it draws nothing. Use RTE Volume Render (an image as data) there.");
-      }
-      this->WarnedRanks = true;
-      this->Mapper->SetInputDataObject(nullptr);
+      // the view's background as the renderer has it before the frame's compositing
+      vtkRenderer* renderer = rview->GetRenderer();
+      this->Mapper->SetViewBackground(renderer->GetBackground(), renderer->GetBackground2(),
+        renderer->GetGradientBackground());
     }
-    else
-    {
-      this->Mapper->SetInputDataObject(vtkPVView::GetDeliveredPiece(inInfo, this));
-    }
+    this->Mapper->SetRanks(ranks, controller ? controller->GetLocalProcessId() : 0);
+    this->Mapper->SetInputDataObject(vtkPVView::GetDeliveredPiece(inInfo, this));
   }
   return 1;
 }

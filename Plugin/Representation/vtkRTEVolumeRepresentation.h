@@ -5,9 +5,9 @@
  *
  * Chosen on the output of RTE FCC Iteration (or RTE Initial Approximation) like any other
  * representation; it coexists with the others (an outline, slices, surfaces), drawn over them
- * (not depth-correct: see vtkRTEVolumeMapper). One process only (the paraview client's own
- * session, or pvbatch without MPI): on several ranks it draws nothing and says so once; use RTE
- * Volume Render there.
+ * (not depth-correct: see vtkRTEVolumeMapper). On a pvserver or under mpirun every rank renders
+ * its slab, the ranks' images are composited before the tone mapping and rank 0 draws the result
+ * (vtkRTEVolumeMapper); ParaView composites the frame in visibility order.
  */
 #ifndef vtkRTEVolumeRepresentation_h
 #define vtkRTEVolumeRepresentation_h
@@ -65,7 +65,8 @@ protected:
   vtkNew<vtkRTEVolumeMapper> Mapper;
   vtkNew<vtkVolume> Volume;
   double DataBounds[6];
-  bool WarnedRanks = false;
+  int WholeExtent[6] = { 0, -1, 0, -1, 0, -1 };
+  double WholeBounds[6] = { 0.0, -1.0, 0.0, -1.0, 0.0, -1.0 }; // of the whole grid
 
 private:
   vtkRTEVolumeRepresentation(const vtkRTEVolumeRepresentation&) = delete;
