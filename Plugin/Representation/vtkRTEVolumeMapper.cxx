@@ -214,6 +214,9 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
       ++this->FramesMade;
     }
   }
+  // making the image may have let the application draw elsewhere (the GUI's progress bar):
+  // this window's context is the one to draw in
+  win->MakeCurrent();
   vtkImageData* image = f->GetOutput();
   int dims[3];
   image->GetDimensions(dims);

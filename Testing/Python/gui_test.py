@@ -161,6 +161,7 @@ def run(ns, status):
     sdiff = np.abs(shot_rgb - color).mean() if shot_rgb.shape == color.shape else float("inf")
     check(sdiff < 3.0, "screenshot shows the rendered image (mean abs difference)", "%.3f" % sdiff, "3.0")
 
+    check_representation(ns, fcc)
     check_abort_button(ns)
 
     if not os.path.exists(baseline):
@@ -182,6 +183,59 @@ def run(ns, status):
     status["diff"] = diff
     check(diff <= MAX_MEAN_DIFF, "screenshot vs baseline %s: mean absolute difference per channel "
           "(grey levels)" % os.path.basename(baseline), "%.3f" % diff, "%.1f" % MAX_MEAN_DIFF)
+
+
+def check_representation(ns, fcc):
+    """The RTE Volume representation in a render view of the GUI: picked for FCCIteration's
+    output, the frame at the view's camera and after two rotations equals RTE Volume Render's
+    image at that camera (max abs difference <= 1 grey level)."""
+    import numpy as np
+    from paraview import servermanager
+    from paraview.simple import CreateView, Show, Render, SaveScreenshot, Delete, AssignViewToLayout
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    work = os.environ.get("RTE_WORK", ".")
+    w, h = RESOLUTION
+    view = CreateView("RenderView")
+    try:
+        AssignViewToLayout(view)
+    except Exception:  # noqa: B902 (already in a layout)
+        pass
+    view.OrientationAxesVisibility = 0
+    view.UseFXAA = 0
+    view.Background = [0, 0, 0]
+    try:
+        view.UseColorPaletteForBackground = 0
+    except AttributeError:
+        pass
+    display = Show(fcc, view)
+    display.SetRepresentationType("RTE Volume")
+    display.RTEExposure = 800.0
+    view.ResetCamera()
+    Render(view)
+    cam = view.GetActiveCamera()
+    for step, (azimuth, elevation) in enumerate([(0.0, 0.0), (35.0, 0.0), (0.0, 25.0)]):
+        cam.Azimuth(azimuth)
+        cam.Elevation(elevation)
+        cam.OrthogonalizeViewUp()
+        Render(view)
+        path = os.path.join(work, "gui_representation_%d.png" % step)
+        SaveScreenshot(path, view, ImageResolution=[w, h], TransparentBackground=0)
+        shot = read_png_rgb(path)
+        r = ns["RTEVolumeRender"](Input=fcc, CameraMode="Custom", CameraPosition=list(cam.GetPosition()),
+                                  CameraFocalPoint=list(cam.GetFocalPoint()),
+                                  CameraViewUp=list(cam.GetViewUp()), CameraViewAngle=cam.GetViewAngle(),
+                                  ImageResolution=[w, h], Exposure=800.0)
+        r.UpdatePipeline()
+        img = servermanager.Fetch(r)
+        color = vtk_to_numpy(img.GetPointData().GetArray("Color")).reshape(h, w, 3).astype(np.int32)
+        Delete(r)
+        diff = int(np.abs(shot - color).max()) if shot.shape == color.shape else 10 ** 6
+        lit = float((color > 10).any(axis=2).mean())
+        check(diff <= 1 and lit > 0.05, "RTE Volume representation in the GUI, camera %d (azimuth %g, "
+              "elevation %g): frame against RTE Volume Render at that camera (max abs difference; "
+              "lit fraction %.2f)" % (step, azimuth, elevation, lit), diff, 1)
+    Delete(display)
+    Delete(view)
 
 
 PRESS_AFTER = 1.0    # seconds into FCCIteration when the test hook presses the abort button
