@@ -6,7 +6,8 @@
 The demo's pipeline (RTE Scene Cloud -> Initial Approximation -> FCC Iteration, to its default
 stopping test) is run once; its output is shown as "RTE Volume" in a render view of --size
 pixels, and the camera orbits the volume in --frames steps of 360/frames degrees of azimuth,
-one Render() each, for each --sample-distance. Printed and written per sample distance: the
+one Render() each (a still frame), then the same orbit as interactive renders (what dragging the
+camera does: InteractiveSubsample), for each --sample-distance. Printed and written per sample distance: the
 seconds of each frame's Render() (wall, what a user waits for), the seconds the representation
 spent making its image (RTELastFrameSeconds) and frames per second. Every number comes from this
 run; nothing is asserted.
@@ -64,12 +65,25 @@ for sd in args.sample_distance:
         display.UpdatePropertyInformation()
         frames.append({"render_seconds": wall,
                        "image_seconds": display.GetProperty("RTELastFrameSeconds").GetData()})
+    # the same orbit as interactive renders (the camera being dragged: InteractiveSubsample)
+    interactive = []
+    for _ in range(args.frames):
+        view.GetActiveCamera().Azimuth(360.0 / args.frames)
+        t = time.time()
+        view.SMProxy.InteractiveRender()
+        interactive.append(time.time() - t)
     mean = sum(f["render_seconds"] for f in frames) / len(frames)
     mean_image = sum(f["image_seconds"] for f in frames) / len(frames)
+    mean_interactive = sum(interactive) / len(interactive)
     results.append({"sample_distance": sd, "frames": frames, "mean_render_seconds": mean,
-                    "mean_image_seconds": mean_image, "frames_per_second": 1.0 / mean})
-    print("sample distance %.2f: %d frames, %.3f s per frame (image %.3f s), %.2f frames/s"
-          % (sd, len(frames), mean, mean_image, 1.0 / mean))
+                    "mean_image_seconds": mean_image, "frames_per_second": 1.0 / mean,
+                    "interactive_render_seconds": interactive,
+                    "interactive_subsample": display.RTEInteractiveSubsample,
+                    "interactive_frames_per_second": 1.0 / mean_interactive})
+    print("sample distance %.2f: %d still frames, %.3f s per frame (image %.3f s), %.2f frames/s; "
+          "interactive (1/%d of the pixels each way) %.3f s, %.2f frames/s"
+          % (sd, len(frames), mean, mean_image, 1.0 / mean, display.RTEInteractiveSubsample,
+             mean_interactive, 1.0 / mean_interactive))
 
 info = {
     "machine": platform.node(), "processor": platform.processor() or platform.machine(),

@@ -484,6 +484,14 @@
         </EnumerationDomain>
         <Documentation>Where the image is made (as RTE Volume Render's Backend).</Documentation>
       </IntVectorProperty>
+      <IntVectorProperty name="RTEInteractiveSubsample" label="Interactive Subsample" command="SetInteractiveSubsample" number_of_elements="1" default_values="2">
+        <IntRangeDomain name="range" min="1" max="16" />
+        <Documentation>While the camera is dragged (ParaView's interactive renders), frames are made at 1/this of the view's width and height and drawn scaled up, so orbiting stays responsive; the still frame when the mouse is released has every pixel. 1: every frame at full resolution.</Documentation>
+      </IntVectorProperty>
+      <IntVectorProperty name="RTELastImageSize" command="GetLastImageSize" information_only="1" number_of_elements="2" default_values="0 0">
+        <SimpleIntInformationHelper />
+        <Documentation>Width and height in pixels of the image last drawn.</Documentation>
+      </IntVectorProperty>
       <IntVectorProperty name="RTEFramesMade" command="GetFramesMade" information_only="1" number_of_elements="1" default_values="0">
         <SimpleIntInformationHelper />
         <Documentation>Images made so far (a render at an unchanged camera, view size and input reuses the last one).</Documentation>
@@ -507,8 +515,10 @@
             <Property name="RTEGamma" />
             <Property name="RTESampleDistance" />
             <Property name="RTEIncludeMediaTerm" />
+            <Property name="RTEInteractiveSubsample" />
             <Property name="RTEBackend" />
             <Property name="RTEFramesMade" />
+            <Property name="RTELastImageSize" />
             <Property name="RTELastFrameSeconds" />
             <Hints>
               <PropertyWidgetDecorator type="GenericDecorator" mode="visibility" property="Representation" value="RTE Volume" />

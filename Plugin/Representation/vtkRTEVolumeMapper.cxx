@@ -191,7 +191,12 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
   f->SetCameraViewAngle(camera->GetViewAngle());
   f->SetCameraParallelProjection(camera->GetParallelProjection() != 0);
   f->SetCameraParallelScale(camera->GetParallelScale());
-  f->SetImageResolution(width, height);
+  // an interactive frame (the user drags the camera: ParaView raises the update rate) is made
+  // at 1/InteractiveSubsample of the viewport's pixels and drawn scaled up
+  const int factor = win->GetDesiredUpdateRate() > 1.0 ? std::max(1, this->InteractiveSubsample) : 1;
+  const int iw = std::max(1, (width + factor - 1) / factor);
+  const int ih = std::max(1, (height + factor - 1) / factor);
+  f->SetImageResolution(iw, ih);
   {
     // an image made inside a render pass: the GUI's abort button must not process events here,
     // and ParaView's IceT is compositing the frame (the ranks' images go through VTK's messages)
@@ -223,7 +228,7 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
   vtkUnsignedCharArray* color =
     vtkUnsignedCharArray::SafeDownCast(image->GetPointData()->GetArray("Color"));
   vtkDataArray* opacity = image->GetPointData()->GetArray("Opacity");
-  if (!color || !opacity || dims[0] != width || dims[1] != height)
+  if (!color || !opacity || dims[0] != iw || dims[1] != ih)
   {
     return; // the filter reported why (bad input or options)
   }
@@ -243,13 +248,13 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
   std::copy(this->ViewBackground, this->ViewBackground + 3, background);
   std::copy(this->ViewBackground2, this->ViewBackground2 + 3, background2);
   const bool gradient = this->ViewGradient;
-  if (this->TextureTime != image->GetMTime() || this->Texture->GetWidth() != static_cast<unsigned>(width) ||
-    this->Texture->GetHeight() != static_cast<unsigned>(height) ||
+  if (this->TextureTime != image->GetMTime() || this->Texture->GetWidth() != static_cast<unsigned>(iw) ||
+    this->Texture->GetHeight() != static_cast<unsigned>(ih) ||
     (distributed && (!std::equal(background, background + 3, this->DrawnBackground) ||
       !std::equal(background2, background2 + 3, this->DrawnBackground2) ||
       gradient != this->DrawnGradient)))
   {
-    const std::size_t pixels = static_cast<std::size_t>(width) * height;
+    const std::size_t pixels = static_cast<std::size_t>(iw) * ih;
     std::vector<unsigned char> rgba(4 * pixels);
     const unsigned char* rgb = color->GetPointer(0);
     for (std::size_t p = 0; p < pixels; ++p)
@@ -265,7 +270,7 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
       }
       const bool footprint = a > 0.0 || rgb[3 * p] || rgb[3 * p + 1] || rgb[3 * p + 2];
       // the background behind this pixel: a colour, or a gradient from bottom to top
-      const double t = height > 1 ? static_cast<double>(p / width) / (height - 1) : 0.0;
+      const double t = ih > 1 ? static_cast<double>(p / iw) / (ih - 1) : 0.0;
       for (int c = 0; c < 3; ++c)
       {
         const double b = gradient ? (1.0 - t) * background[c] + t * background2[c] : background[c];
@@ -277,11 +282,12 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
     std::copy(background, background + 3, this->DrawnBackground);
     std::copy(background2, background2 + 3, this->DrawnBackground2);
     this->DrawnGradient = gradient;
-    this->Texture->SetMinificationFilter(vtkTextureObject::Nearest);
-    this->Texture->SetMagnificationFilter(vtkTextureObject::Nearest);
+    const int filter = factor > 1 ? vtkTextureObject::Linear : vtkTextureObject::Nearest;
+    this->Texture->SetMinificationFilter(filter);
+    this->Texture->SetMagnificationFilter(filter);
     this->Texture->SetWrapS(vtkTextureObject::ClampToEdge);
     this->Texture->SetWrapT(vtkTextureObject::ClampToEdge);
-    this->Texture->Create2DFromRaw(width, height, 4, VTK_UNSIGNED_CHAR, rgba.data());
+    this->Texture->Create2DFromRaw(iw, ih, 4, VTK_UNSIGNED_CHAR, rgba.data());
     this->TextureTime = image->GetMTime();
   }
 
@@ -296,7 +302,17 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
   state->vtkglDepthMask(GL_FALSE);
   state->vtkglBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
   this->Texture->Activate();
-  this->Texture->CopyToFrameBuffer(0, 0, width - 1, height - 1, x0, y0, width, height, nullptr, nullptr);
+  if (factor == 1)
+  {
+    this->Texture->CopyToFrameBuffer(0, 0, width - 1, height - 1, x0, y0, width, height, nullptr, nullptr);
+  }
+  else
+  {
+    this->Texture->CopyToFrameBuffer(0, 0, iw - 1, ih - 1, x0, y0, x0 + width - 1, y0 + height - 1,
+      width, height, nullptr, nullptr);
+  }
+  this->LastImageSize[0] = iw;
+  this->LastImageSize[1] = ih;
   this->Texture->Deactivate();
 }
 

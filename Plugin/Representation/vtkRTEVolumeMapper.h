@@ -70,6 +70,17 @@ public:
   int GetBackend();
   ///@}
 
+  ///@{
+  /// Interactive frames (ParaView's update rate above 1 per second: the camera being dragged)
+  /// are made at 1/InteractiveSubsample of the viewport's width and height and drawn scaled up
+  /// (linear filtering); still frames at every pixel. 1: every frame at every pixel. Default 2.
+  vtkSetClampMacro(InteractiveSubsample, int, 1, 16);
+  vtkGetMacro(InteractiveSubsample, int);
+  ///@}
+
+  /// The size in pixels of the image last drawn.
+  vtkGetVector2Macro(LastImageSize, int);
+
   /// The filter that makes the image (for tests: its output is the last image drawn).
   vtkRTEVolumeRender* GetImageFilter();
 
@@ -84,6 +95,8 @@ protected:
 
   double LastRenderSeconds = 0.0;
   int FramesMade = 0;
+  int InteractiveSubsample = 2;
+  int LastImageSize[2] = { 0, 0 };
 
 private:
   vtkNew<vtkRTEVolumeRender> Image;

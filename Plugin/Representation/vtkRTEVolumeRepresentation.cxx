@@ -58,6 +58,14 @@ void vtkRTEVolumeRepresentation::SetBackend(int v)
 {
   this->Mapper->SetBackend(v);
 }
+void vtkRTEVolumeRepresentation::SetInteractiveSubsample(int v)
+{
+  this->Mapper->SetInteractiveSubsample(v);
+}
+int* vtkRTEVolumeRepresentation::GetLastImageSize()
+{
+  return this->Mapper->GetLastImageSize();
+}
 vtkRTEVolumeMapper* vtkRTEVolumeRepresentation::GetMapper()
 {
   return this->Mapper;

@@ -42,7 +42,11 @@ public:
   void SetSampleDistance(double v);
   void SetIncludeMediaTerm(bool v);
   void SetBackend(int v);
+  void SetInteractiveSubsample(int v);
   ///@}
+
+  /// The size in pixels of the image last drawn (information property RTELastImageSize).
+  int* GetLastImageSize() VTK_SIZEHINT(2);
 
   /// The mapper (its image filter holds the last image drawn).
   vtkRTEVolumeMapper* GetMapper();

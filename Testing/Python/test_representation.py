@@ -8,6 +8,8 @@ background, fixed exposure:
   difference per channel at most MAX_DIFF grey levels (both come from the same renderer; the
   representation draws the image pixel for pixel, premultiplied over the background);
 - a new frame is made only when the camera moved (a second render at the same camera reuses it);
+- an interactive render (the camera being dragged) makes the image at half the pixels
+  (InteractiveSubsample 2), the still render after it at every pixel;
 - it coexists with another representation of the view (an outline of the same data): the
   outline's pixels show, every other pixel keeps the volume's colour;
 - a grey background shows through the medium as 1 - opacity (premultiplied blending).
@@ -125,6 +127,21 @@ view.CameraParallelProjection = 1
 Render(view)
 compare("parallel projection")
 view.CameraParallelProjection = 0
+
+# an interactive frame (the camera being dragged) is made at half the pixels, the still frame
+# after it at every pixel again
+cam = view.GetActiveCamera()
+cam.Azimuth(10.0)
+view.SMProxy.InteractiveRender()
+display.UpdatePropertyInformation()
+size = list(display.GetProperty("RTELastImageSize").GetData())
+rtetest.check(size == [W // 2, H // 2], "an interactive frame is made at 1/InteractiveSubsample "
+              "(2) of the view's pixels (image size)", size, [W // 2, H // 2])
+Render(view)
+display.UpdatePropertyInformation()
+size = list(display.GetProperty("RTELastImageSize").GetData())
+rtetest.check(size == [W, H], "the still frame after it has every pixel (image size)", size, [W, H])
+compare("still frame after an interactive one")
 
 # coexistence: an outline of the same data in the same view
 view.ResetCamera()
