@@ -41,14 +41,23 @@ env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIR
            OMPI_MCA_rmaps_base_oversubscribe="1")
 
 
-def run(cmd, label):
-    t = time.time()
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
-    print("%s: exit %d in %.1f s" % (label, p.returncode, time.time() - t))
-    if p.returncode != 0:
-        print(p.stdout[-3000:])
-        print(p.stderr[-3000:])
-    return p.returncode
+X_FAILURE = "bad X server connection"  # Xvfb refusing a connection: seen under load, not the test's
+
+
+def run(cmd, label, attempts=3):
+    """Run `cmd`; again (up to `attempts` times) when a process could not connect to the X
+    server, which Xvfb does now and then under load (printed)."""
+    for attempt in range(attempts):
+        t = time.time()
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+        print("%s: exit %d in %.1f s" % (label, p.returncode, time.time() - t))
+        if p.returncode != 0 and X_FAILURE in p.stdout + p.stderr and attempt + 1 < attempts:
+            print("%s: a process could not connect to the X server: running it again" % label)
+            continue
+        if p.returncode != 0:
+            print(p.stdout[-3000:])
+            print(p.stderr[-3000:])
+        return p.returncode
 
 
 def pvbatch_run(ranks):
@@ -59,31 +68,41 @@ def pvbatch_run(ranks):
     return out if run(cmd, "pvbatch on %d rank(s)" % ranks) == 0 else None
 
 
-def pvserver_run(ranks):
-    with socket.socket() as s:
-        s.bind(("localhost", 0))
-        port = s.getsockname()[1]
-    server = subprocess.Popen(
-        [args.mpiexec, "--oversubscribe", "-np", str(ranks), args.pvserver, "--server-port=%d" % port],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, start_new_session=True)
-    out = os.path.join(work, "pvserver%d" % ranks)
-    try:
-        started, line = time.time(), ""
-        while "Accepting connection" not in line:
-            line = server.stdout.readline()
-            if (not line and server.poll() is not None) or time.time() - started > 120:
-                print("pvserver did not start")
-                return None
-        rc = run([args.pvpython, script, "--plugin", args.plugin, "--out", out, "--port", str(port)],
-                 "pvpython client of a %d-rank pvserver" % ranks)
-    finally:
-        os.killpg(os.getpgid(server.pid), signal.SIGTERM)
+def pvserver_run(ranks, attempts=3):
+    for attempt in range(attempts):
+        with socket.socket() as s:
+            s.bind(("localhost", 0))
+            port = s.getsockname()[1]
+        server = subprocess.Popen(
+            [args.mpiexec, "--oversubscribe", "-np", str(ranks), args.pvserver, "--server-port=%d" % port],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, start_new_session=True)
+        out = os.path.join(work, "pvserver%d" % ranks)
+        rc, log = 1, ""
         try:
-            server.communicate(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(os.getpgid(server.pid), signal.SIGKILL)
-            server.communicate()
-    return out if rc == 0 else None
+            started, line = time.time(), ""
+            while "Accepting connection" not in line:
+                line = server.stdout.readline()
+                log += line
+                if (not line and server.poll() is not None) or time.time() - started > 120:
+                    print("pvserver did not start")
+                    break
+            else:
+                rc = run([args.pvpython, script, "--plugin", args.plugin, "--out", out, "--port", str(port)],
+                         "pvpython client of a %d-rank pvserver" % ranks, attempts=1)
+        finally:
+            os.killpg(os.getpgid(server.pid), signal.SIGTERM)
+            try:
+                log += server.communicate(timeout=30)[0] or ""
+            except subprocess.TimeoutExpired:
+                os.killpg(os.getpgid(server.pid), signal.SIGKILL)
+                log += server.communicate()[0] or ""
+        if rc == 0:
+            return out
+        if X_FAILURE in log and attempt + 1 < attempts:
+            print("pvserver: a rank could not connect to the X server: a new session")
+            continue
+        print(log[-3000:])
+        return None
 
 
 def read_png(path):

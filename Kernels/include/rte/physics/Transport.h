@@ -73,6 +73,23 @@ RTE_HOT_FN void rteHalfStepTerms(const float* alpha, float* halfAlpha, float* ha
   }
 }
 
+/* Eq. 10 for one direction e once its in-scattered radiance S_e is known:
+ *   L_e = (1 - alpha_e) I_e + alpha_e a S_e + Q_e,
+ * with the half step (rteHalfStepTerms) where e is an inflow direction of the point. The one
+ * place this sum is written: rteTransportUpdate and rteTransportUpdateIsotropic differ only in
+ * how they get S. */
+RTE_HOT_FN float rteTransportOutgoing(int e, const float* incoming, const float* source,
+                                      const float* alpha, const float* halfAlpha,
+                                      const float* halfScale, float albedo, int inflowMask,
+                                      float scattered)
+{
+  int plane = rteDirectionPlane(e);
+  int halfStep = (inflowMask >> e) & 1;
+  float a = halfStep ? halfAlpha[plane] : alpha[plane];
+  float q = halfStep ? source[e] * halfScale[plane] : source[e];
+  return (1.0f - a) * incoming[e] + a * albedo * scattered + q;
+}
+
 /* One Jacobi update of the media radiance at a point, the paper's eq. 10:
  *   L_e = (1 - alpha_e) I_e + alpha_e a S_e + Q_e,
  * with alpha_e the opacity over the step of direction e, a the albedo, S_e the in-scattered
@@ -100,11 +117,8 @@ RTE_HOT_FN void rteTransportUpdate(const float* incoming, const float* previous,
   RTE_UNROLL
   for (int e = 0; e < RTE_NUM_DIRS; ++e)
   {
-    int plane = rteDirectionPlane(e);
-    int halfStep = (inflowMask >> e) & 1;
-    float a = halfStep ? halfAlpha[plane] : alpha[plane];
-    float q = halfStep ? source[e] * halfScale[plane] : source[e];
-    outgoing[e] = (1.0f - a) * incoming[e] + a * albedo * inScattered[e] + q;
+    outgoing[e] = rteTransportOutgoing(e, incoming, source, alpha, halfAlpha, halfScale, albedo,
+                                       inflowMask, inScattered[e]);
   }
 }
 
@@ -125,11 +139,8 @@ RTE_HOT_FN void rteTransportUpdateIsotropic(const float* incoming, const float* 
   RTE_UNROLL
   for (int e = 0; e < RTE_NUM_DIRS; ++e)
   {
-    int plane = rteDirectionPlane(e);
-    int halfStep = (inflowMask >> e) & 1;
-    float a = halfStep ? halfAlpha[plane] : alpha[plane];
-    float q = halfStep ? source[e] * halfScale[plane] : source[e];
-    outgoing[e] = (1.0f - a) * incoming[e] + a * albedo * mean + q;
+    outgoing[e] = rteTransportOutgoing(e, incoming, source, alpha, halfAlpha, halfScale, albedo,
+                                       inflowMask, mean);
   }
 }
 
