@@ -23,6 +23,29 @@
 
 vtkStandardNewMacro(vtkRTEVolumeRender);
 
+// The solution as Run reads it from the input, and what it was read from.
+struct vtkRTEVolumeRender::Solution
+{
+  vtkImageData* input = nullptr;
+  vtkMTimeType inputTime = 0;
+  int backendOption = -1;
+  bool includeMediaOption = true;
+  int piece = 0, pieces = 1;
+  int extent[6] = { 0, -1, 0, -1, 0, -1 };
+
+  rtevtk::SlabContext slab;
+  rtevtk::Association assoc = rtevtk::Association::Points;
+  rte::Scene scene;
+  rte::Problem problem;
+  std::unique_ptr<rte::Backend> backend;
+  std::string backendNote;
+  bool includeMedia = true;
+  double scale = 1.0;
+  std::size_t n = 0;
+  std::vector<float> depth;
+  rte::RadianceField radiance;
+};
+
 vtkRTEVolumeRender::vtkRTEVolumeRender() = default;
 vtkRTEVolumeRender::~vtkRTEVolumeRender() = default;
 
@@ -109,9 +132,82 @@ struct vtkRTEVolumeRender::Run
     return true;
   }
 
+  // the key of what ReadSolution reads: the input and the options and piece it depends on
+  void Key(vtkRTEVolumeRender::Solution& k) const
+  {
+    vtkInformation* outInfo = this->OutputVector->GetInformationObject(0);
+    k.input = this->Input;
+    k.inputTime = this->Input->GetMTime();
+    k.backendOption = F->Backend;
+    k.includeMediaOption = this->IncludeMedia;
+    k.piece = outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER())
+      ? outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER())
+      : 0;
+    k.pieces = outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES())
+      ? outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES())
+      : 1;
+    std::copy(this->Input->GetExtent(), this->Input->GetExtent() + 6, k.extent);
+  }
+
+  // the solution kept from the last run (KeepSolution) if it was read from the same input
+  bool TakeKept()
+  {
+    std::unique_ptr<vtkRTEVolumeRender::Solution>& kept = F->Kept;
+    if (!F->KeepSolution || !kept)
+    {
+      kept.reset();
+      return false;
+    }
+    vtkRTEVolumeRender::Solution k;
+    this->Key(k);
+    const bool same = kept->input == k.input && kept->inputTime == k.inputTime &&
+      kept->backendOption == k.backendOption && kept->includeMediaOption == k.includeMediaOption &&
+      kept->piece == k.piece && kept->pieces == k.pieces &&
+      std::equal(k.extent, k.extent + 6, kept->extent);
+    if (!same)
+    {
+      kept.reset();
+      return false;
+    }
+    this->Slab = kept->slab;
+    this->Assoc = kept->assoc;
+    this->Scene = std::move(kept->scene);
+    this->Problem = std::move(kept->problem);
+    this->Backend = std::move(kept->backend);
+    this->BackendNote = kept->backendNote;
+    this->Scale = kept->scale;
+    this->N = kept->n;
+    this->Depth = std::move(kept->depth);
+    this->Radiance = std::move(kept->radiance);
+    kept.reset(); // given back by Keep() when this run succeeds
+    return true;
+  }
+
+  // after a successful run, with KeepSolution: the solution for the next run
+  void Keep()
+  {
+    if (!F->KeepSolution)
+      return;
+    auto kept = std::unique_ptr<vtkRTEVolumeRender::Solution>(new vtkRTEVolumeRender::Solution);
+    this->Key(*kept);
+    kept->slab = this->Slab;
+    kept->assoc = this->Assoc;
+    kept->scene = std::move(this->Scene);
+    kept->problem = std::move(this->Problem);
+    kept->backend = std::move(this->Backend);
+    kept->backendNote = this->BackendNote;
+    kept->scale = this->Scale;
+    kept->n = this->N;
+    kept->depth = std::move(this->Depth);
+    kept->radiance = std::move(this->Radiance);
+    F->Kept = std::move(kept);
+  }
+
   // this rank's slab of the solution: the optical depths and the media radiance
   bool ReadSolution()
   {
+    if (this->TakeKept())
+      return true;
     vtkInformation* inInfo = this->InputVector[0]->GetInformationObject(0);
     vtkInformation* outInfo = this->OutputVector->GetInformationObject(0);
     this->SlabImage->ShallowCopy(this->Input);
@@ -308,10 +404,12 @@ int vtkRTEVolumeRender::RequestData(
       // the composited image lives on rank 0
       run.Output->SetExtent(0, -1, 0, -1, 0, -1);
       rtevtk::ClearReport(this);
+      run.Keep();
       return 1;
     }
   }
   run.WriteImage();
+  run.Keep();
   rtevtk::ClearReport(this);
   this->UpdateProgress(1.0);
   return 1;

@@ -18,6 +18,8 @@
 #include "RadiativeTransferFiltersModule.h"
 #include "vtkImageAlgorithm.h"
 
+#include <memory> // for std::unique_ptr
+
 class RADIATIVETRANSFERFILTERS_EXPORT vtkRTEVolumeRender : public vtkImageAlgorithm
 {
 public:
@@ -79,6 +81,15 @@ public:
   vtkGetMacro(Backend, int);
   ///@}
 
+  ///@{
+  /// Keep the solution read from the input (the optical depths, the media radiance, the
+  /// problem and the backend) between runs, so that a run for a new camera or image size on the
+  /// same input skips reading it again. Off by default: it holds about 52 bytes per grid point
+  /// (the RTE Volume representation, which renders every frame, turns it on).
+  vtkSetMacro(KeepSolution, bool);
+  vtkGetMacro(KeepSolution, bool);
+  ///@}
+
 protected:
   vtkRTEVolumeRender();
   ~vtkRTEVolumeRender() override;
@@ -102,9 +113,12 @@ protected:
   double Exposure = 0.0;
   double Gamma = 2.2;
   int Backend = 0;
+  bool KeepSolution = false;
 
 private:
-  struct Run; // RequestData's steps (vtkRTEVolumeRender.cxx)
+  struct Run;      // RequestData's steps (vtkRTEVolumeRender.cxx)
+  struct Solution; // what Run reads from the input, kept with KeepSolution
+  std::unique_ptr<Solution> Kept;
   vtkRTEVolumeRender(const vtkRTEVolumeRender&) = delete;
   void operator=(const vtkRTEVolumeRender&) = delete;
 };

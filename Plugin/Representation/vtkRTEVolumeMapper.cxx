@@ -29,6 +29,7 @@ vtkStandardNewMacro(vtkRTEVolumeMapper);
 vtkRTEVolumeMapper::vtkRTEVolumeMapper()
 {
   this->Image->SetCameraMode(1); // Custom: the view's camera
+  this->Image->SetKeepSolution(true); // a frame for a new camera reads the solution once
   this->Image->SetInputConnection(this->Producer->GetOutputPort());
 }
 

@@ -8,6 +8,7 @@ background, fixed exposure:
   difference per channel at most MAX_DIFF grey levels (both come from the same renderer; the
   representation draws the image pixel for pixel, premultiplied over the background);
 - a new frame is made only when the camera moved (a second render at the same camera reuses it);
+- after FCCIteration runs again (3 iterations instead of 20) the frame shows the new solution;
 - an interactive render (the camera being dragged) makes the image at half the pixels
   (InteractiveSubsample 2), the still render after it at every pixel;
 - it coexists with another representation of the view (an outline of the same data): the
@@ -142,6 +143,13 @@ display.UpdatePropertyInformation()
 size = list(display.GetProperty("RTELastImageSize").GetData())
 rtetest.check(size == [W, H], "the still frame after it has every pixel (image size)", size, [W, H])
 compare("still frame after an interactive one")
+
+# a new solution (FCCIteration runs again): the frame reads it (the kept solution is dropped)
+fcc.NumberOfIterations = 3
+Render(view)
+compare("after FCCIteration changed")
+fcc.NumberOfIterations = 20
+Render(view)
 
 # coexistence: an outline of the same data in the same view
 view.ResetCamera()
