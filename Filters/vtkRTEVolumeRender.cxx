@@ -23,7 +23,7 @@
 
 vtkStandardNewMacro(vtkRTEVolumeRender);
 
-// The solution as Run reads it from the input, and what it was read from.
+// The solution as Run reads it from the input (Run::S), and what it was read from (Run::Key).
 struct vtkRTEVolumeRender::Solution
 {
   vtkImageData* input = nullptr;
@@ -39,7 +39,6 @@ struct vtkRTEVolumeRender::Solution
   rte::Problem problem;
   std::unique_ptr<rte::Backend> backend;
   std::string backendNote;
-  bool includeMedia = true;
   double scale = 1.0;
   std::size_t n = 0;
   std::vector<float> depth;
@@ -95,16 +94,8 @@ struct vtkRTEVolumeRender::Run
   std::string Message;
   bool IncludeMedia = true;
   vtkNew<vtkImageData> SlabImage;
-  rtevtk::SlabContext Slab;
-  rtevtk::Association Assoc = rtevtk::Association::Points;
-  rte::Scene Scene;
-  rte::Problem Problem;
-  std::unique_ptr<rte::Backend> Backend;
-  std::string BackendNote;
-  double Scale = 1.0;
-  std::size_t N = 0;
-  std::vector<float> Depth;
-  rte::RadianceField Radiance;
+  // what is read from the input (kept for the next run with KeepSolution)
+  std::unique_ptr<vtkRTEVolumeRender::Solution> S{ new vtkRTEVolumeRender::Solution };
   rte::CameraSpec Camera;
   RteCamera Cam{};
   std::vector<float> ZLo, ZHi; // each rank's share of every eye ray, in solver z
@@ -164,23 +155,10 @@ struct vtkRTEVolumeRender::Run
       kept->backendOption == k.backendOption && kept->includeMediaOption == k.includeMediaOption &&
       kept->piece == k.piece && kept->pieces == k.pieces &&
       std::equal(k.extent, k.extent + 6, kept->extent);
-    if (!same)
-    {
-      kept.reset();
-      return false;
-    }
-    this->Slab = kept->slab;
-    this->Assoc = kept->assoc;
-    this->Scene = std::move(kept->scene);
-    this->Problem = std::move(kept->problem);
-    this->Backend = std::move(kept->backend);
-    this->BackendNote = kept->backendNote;
-    this->Scale = kept->scale;
-    this->N = kept->n;
-    this->Depth = std::move(kept->depth);
-    this->Radiance = std::move(kept->radiance);
-    kept.reset(); // given back by Keep() when this run succeeds
-    return true;
+    if (same)
+      this->S = std::move(kept); // given back by Keep() when this run succeeds
+    kept.reset();
+    return same;
   }
 
   // after a successful run, with KeepSolution: the solution for the next run
@@ -188,19 +166,8 @@ struct vtkRTEVolumeRender::Run
   {
     if (!F->KeepSolution)
       return;
-    auto kept = std::unique_ptr<vtkRTEVolumeRender::Solution>(new vtkRTEVolumeRender::Solution);
-    this->Key(*kept);
-    kept->slab = this->Slab;
-    kept->assoc = this->Assoc;
-    kept->scene = std::move(this->Scene);
-    kept->problem = std::move(this->Problem);
-    kept->backend = std::move(this->Backend);
-    kept->backendNote = this->BackendNote;
-    kept->scale = this->Scale;
-    kept->n = this->N;
-    kept->depth = std::move(this->Depth);
-    kept->radiance = std::move(this->Radiance);
-    F->Kept = std::move(kept);
+    this->Key(*this->S);
+    F->Kept = std::move(this->S);
   }
 
   // this rank's slab of the solution: the optical depths and the media radiance
@@ -211,18 +178,19 @@ struct vtkRTEVolumeRender::Run
     vtkInformation* inInfo = this->InputVector[0]->GetInformationObject(0);
     vtkInformation* outInfo = this->OutputVector->GetInformationObject(0);
     this->SlabImage->ShallowCopy(this->Input);
-    if (!rtevtk::PrepareSolution(inInfo, outInfo, this->SlabImage, F->Backend, this->Slab,
-          this->Assoc, this->Scene, this->Problem, this->Backend, this->BackendNote, this->Message))
+    Solution& sol = *this->S;
+    if (!rtevtk::PrepareSolution(inInfo, outInfo, this->SlabImage, F->Backend, sol.slab, sol.assoc,
+          sol.scene, sol.problem, sol.backend, sol.backendNote, this->Message))
       return false;
-    this->Scale = this->Problem.FluenceScale();
-    this->N = this->Problem.StoredPoints();
-    const std::size_t n = this->N;
-    const int numLights = static_cast<int>(this->Problem.lights.size());
-    vtkDataSetAttributes* attr = rtevtk::Attributes(this->SlabImage, this->Assoc);
-    this->Depth.assign(n * numLights, 0.0f);
+    this->S->scale = this->S->problem.FluenceScale();
+    this->S->n = this->S->problem.StoredPoints();
+    const std::size_t n = this->S->n;
+    const int numLights = static_cast<int>(this->S->problem.lights.size());
+    vtkDataSetAttributes* attr = rtevtk::Attributes(this->SlabImage, this->S->assoc);
+    this->S->depth.assign(n * numLights, 0.0f);
     if (n == 0)
     {
-      this->Radiance.Resize(0);
+      this->S->radiance.Resize(0);
       return true;
     }
     vtkDataArray* tau = attr->GetArray(rtevtk::kOpticalDepth);
@@ -234,7 +202,7 @@ struct vtkRTEVolumeRender::Run
         "): connect the output of InitialApproximation or FCCIteration";
       return false;
     }
-    rtevtk::CopyValues(tau, this->Depth.data());
+    rtevtk::CopyValues(tau, this->S->depth.data());
     if (!this->IncludeMedia)
       return true;
     vtkDataArray* omitted =
@@ -246,7 +214,7 @@ struct vtkRTEVolumeRender::Run
                       "IncludeMediaTerm off for the direct term alone";
       return false;
     }
-    return rtevtk::ReadRadianceArray(attr, rtevtk::kMediaRadiance, this->Scale, this->Radiance, this->Message);
+    return rtevtk::ReadRadianceArray(attr, rtevtk::kMediaRadiance, this->S->scale, this->S->radiance, this->Message);
   }
 
   // the camera: Auto looks at the volume's centre from ViewDirection, Custom as given
@@ -263,7 +231,7 @@ struct vtkRTEVolumeRender::Run
           rtevtk::Num(v[2]) + "): it must be a finite, non-zero vector (the direction the camera looks in)";
         return false;
       }
-      camera = rte::AutoCamera(this->Scene.grid, F->ViewDirection, F->CameraViewUp,
+      camera = rte::AutoCamera(this->S->scene.grid, F->ViewDirection, F->CameraViewUp,
         F->CameraViewAngle, F->ImageResolution[0], F->ImageResolution[1]);
       camera.parallel = F->CameraParallelProjection;
     }
@@ -281,7 +249,7 @@ struct vtkRTEVolumeRender::Run
       camera.width = F->ImageResolution[0];
       camera.height = F->ImageResolution[1];
     }
-    rte::Status st = rte::MakeCamera(this->Problem, camera, this->Cam);
+    rte::Status st = rte::MakeCamera(this->S->problem, camera, this->Cam);
     this->Message = st.message;
     return st.Ok();
   }
@@ -291,8 +259,8 @@ struct vtkRTEVolumeRender::Run
   // image
   rte::Status Render()
   {
-    const rtevtk::SlabLayout& layout = this->Slab.layout;
-    const float sz = this->Problem.lattice.sz;
+    const rtevtk::SlabLayout& layout = this->S->slab.layout;
+    const float sz = this->S->problem.lattice.sz;
     this->ZLo.assign(layout.ranks, 0.0f);
     this->ZHi.assign(layout.ranks, 0.0f);
     for (int r = 0; r < layout.ranks; ++r)
@@ -303,16 +271,16 @@ struct vtkRTEVolumeRender::Run
         this->ZLo[r] = this->ZHi[r] = 0.0f;
     }
     rte::RenderInputs inputs;
-    inputs.opticalDepth = &this->Depth;
-    inputs.mediaRadiance = this->IncludeMedia ? &this->Radiance : nullptr;
+    inputs.opticalDepth = &this->S->depth;
+    inputs.mediaRadiance = this->IncludeMedia ? &this->S->radiance : nullptr;
     inputs.step = static_cast<float>(F->SampleDistance);
-    if (this->Slab.parallel.distributed)
+    if (this->S->slab.parallel.distributed)
     {
-      inputs.zOwnedLo = this->ZLo[this->Slab.parallel.rank];
-      inputs.zOwnedHi = this->ZHi[this->Slab.parallel.rank];
+      inputs.zOwnedLo = this->ZLo[this->S->slab.parallel.rank];
+      inputs.zOwnedHi = this->ZHi[this->S->slab.parallel.rank];
     }
-    if (this->N > 0)
-      return rte::RunVolumeRender(*this->Backend, this->Problem, inputs, this->Camera, this->Image,
+    if (this->S->n > 0)
+      return rte::RunVolumeRender(*this->S->backend, this->S->problem, inputs, this->Camera, this->Image,
         rtevtk::MakeProgress(F, 0.0, 0.9, "Volume rendering"));
     this->Image.width = this->Camera.width;
     this->Image.height = this->Camera.height;
@@ -326,7 +294,7 @@ struct vtkRTEVolumeRender::Run
   {
     const std::vector<int> order = rtevtk::SlabVisibilityOrder(
       this->ZLo, this->ZHi, this->Cam.parallel != 0, this->Cam.eye.z, this->Cam.forward.z);
-    return rtevtk::CompositeImages(this->Slab.parallel, order, this->Image.width,
+    return rtevtk::CompositeImages(this->S->slab.parallel, order, this->Image.width,
       this->Image.height, this->Image.radiance, this->Image.opacity, this->Message);
   }
 
@@ -341,11 +309,11 @@ struct vtkRTEVolumeRender::Run
     output->SetOrigin(0.0, 0.0, 0.0);
     const std::size_t pixels = static_cast<std::size_t>(image.width) * image.height;
     vtkPointData* pd = output->GetPointData();
-    rtevtk::AddArray(pd, "Radiance", image.radiance.data(), pixels, 1, this->Scale);
+    rtevtk::AddArray(pd, "Radiance", image.radiance.data(), pixels, 1, this->S->scale);
     rtevtk::AddArray(pd, "Opacity", image.opacity.data(), pixels, 1, 1.0);
     double exposureUsed = 0.0;
     const std::vector<unsigned char> rgb = rte::ToneMap(image,
-      F->Exposure > 0.0 ? F->Exposure * this->Scale : 0.0, F->Gamma, &exposureUsed);
+      F->Exposure > 0.0 ? F->Exposure * this->S->scale : 0.0, F->Gamma, &exposureUsed);
     vtkNew<vtkUnsignedCharArray> color;
     color->SetName("Color");
     color->SetNumberOfComponents(3);
@@ -355,13 +323,13 @@ struct vtkRTEVolumeRender::Run
     pd->SetActiveScalars("Color");
 
     vtkFieldData* fd = output->GetFieldData();
-    rtevtk::SetFieldValue(fd, "Exposure", exposureUsed / this->Scale);
-    rtevtk::SetFieldString(fd, "VolumeRenderBackend", this->Backend->Description());
+    rtevtk::SetFieldValue(fd, "Exposure", exposureUsed / this->S->scale);
+    rtevtk::SetFieldString(fd, "VolumeRenderBackend", this->S->backend->Description());
     rtevtk::SetFieldString(fd, "RenderedEffects", this->IncludeMedia
         ? "direct + single scattering + media term"
         : "direct + single scattering (no media term)");
-    rtevtk::SetFieldValue(fd, "NumberOfRanks", this->Slab.parallel.size);
-    if (this->Slab.parallel.distributed)
+    rtevtk::SetFieldValue(fd, "NumberOfRanks", this->S->slab.parallel.size);
+    if (this->S->slab.parallel.distributed)
       rtevtk::SetFieldString(fd, "ImageCompositor", rtevtk::ImageCompositorName());
     rtevtk::SetFieldValue(fd, "VolumeRenderSeconds",
       std::chrono::duration<double>(std::chrono::steady_clock::now() - this->T0).count());
@@ -380,26 +348,26 @@ int vtkRTEVolumeRender::RequestData(
     return 0;
   }
   bool ok = run.ReadOptions() && run.ReadSolution() && run.MakeCamera();
-  if (!rtevtk::AgreeOrReportInputError(this, run.Slab.parallel, ok, run.Message))
+  if (!rtevtk::AgreeOrReportInputError(this, run.S->slab.parallel, ok, run.Message))
     return 0;
-  rtevtk::WarnIfBackendDiffers(this, this->Backend, *run.Backend, run.BackendNote);
+  rtevtk::WarnIfBackendDiffers(this, this->Backend, *run.S->backend, run.S->backendNote);
   const rte::Status st = run.Render();
   ok = st.Ok();
-  if (!rtevtk::AgreeAll(run.Slab.parallel, ok))
+  if (!rtevtk::AgreeAll(run.S->slab.parallel, ok))
   {
-    vtkErrorMacro(<< rtevtk::FailureMessage(run.Slab.parallel, ok, st.message,
+    vtkErrorMacro(<< rtevtk::FailureMessage(run.S->slab.parallel, ok, st.message,
                     st.code == rte::ErrorCode::CommunicationError));
     return 0;
   }
-  if (run.Slab.parallel.distributed)
+  if (run.S->slab.parallel.distributed)
   {
     ok = run.Composite();
-    if (!rtevtk::AgreeAll(run.Slab.parallel, ok))
+    if (!rtevtk::AgreeAll(run.S->slab.parallel, ok))
     {
-      vtkErrorMacro(<< rtevtk::FailureMessage(run.Slab.parallel, ok, run.Message));
+      vtkErrorMacro(<< rtevtk::FailureMessage(run.S->slab.parallel, ok, run.Message));
       return 0;
     }
-    if (run.Slab.parallel.rank != 0)
+    if (run.S->slab.parallel.rank != 0)
     {
       // the composited image lives on rank 0
       run.Output->SetExtent(0, -1, 0, -1, 0, -1);
