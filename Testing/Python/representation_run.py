@@ -14,6 +14,9 @@ from paraview import servermanager
 from paraview.simple import *  # noqa: F401,F403
 from vtkmodules.util.numpy_support import vtk_to_numpy
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import rtetest  # noqa: E402 (pixel_view)
+
 ap = argparse.ArgumentParser()
 ap.add_argument("--plugin", required=True)
 ap.add_argument("--out", required=True)
@@ -37,15 +40,7 @@ fcc.UpdatePipeline()
 ranks = int(servermanager.Fetch(fcc).GetFieldData().GetArray("NumberOfRanks").GetValue(0)) \
     if servermanager.Fetch(fcc).GetFieldData().GetArray("NumberOfRanks") else 1
 
-view = CreateRenderView()
-view.ViewSize = [W, H]
-view.OrientationAxesVisibility = 0
-view.UseFXAA = 0
-view.Background = [0, 0, 0]
-try:
-    view.UseColorPaletteForBackground = 0
-except AttributeError:
-    pass
+view = rtetest.pixel_view([W, H])
 display = Show(fcc, view)
 display.SetRepresentationType("RTE Volume")
 display.RTEExposure = 800.0

@@ -109,3 +109,19 @@ def direction_offsets(data, name="MediaRadiance"):
     assert offsets.shape == (12, 3) and np.all((offsets ** 2).sum(axis=1) == 2), offsets
     assert len({tuple(o) for o in offsets}) == 12
     return offsets
+
+
+def pixel_view(size):
+    """A render view of `size` pixels that shows what is drawn pixel for pixel: no orientation
+    axes, no FXAA, a black background of its own (not the colour palette's)."""
+    from paraview.simple import CreateRenderView
+    view = CreateRenderView()
+    view.ViewSize = list(size)
+    view.OrientationAxesVisibility = 0
+    view.UseFXAA = 0
+    view.Background = [0, 0, 0]
+    try:
+        view.UseColorPaletteForBackground = 0
+    except AttributeError:
+        pass
+    return view

@@ -39,15 +39,7 @@ init = RTEInitialApproximation(Input=scene, ExtinctionArray=["POINTS", "Extincti
 fcc = RTEFCCIteration(Input=init, NumberOfIterations=20, Tolerance=0.0)
 fcc.UpdatePipeline()
 
-view = CreateRenderView()
-view.ViewSize = [W, H]
-view.OrientationAxesVisibility = 0
-view.UseFXAA = 0
-view.Background = [0, 0, 0]
-try:
-    view.UseColorPaletteForBackground = 0
-except AttributeError:
-    pass
+view = rtetest.pixel_view([W, H])
 display = Show(fcc, view)
 rtetest.check("RTE Volume" in display.GetProperty("Representation").Available,
               "'RTE Volume' among the representations of FCCIteration's output",
