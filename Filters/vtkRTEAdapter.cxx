@@ -645,10 +645,6 @@ void RequestStop()
   }
 }
 
-bool StageRunning()
-{
-  return gScopes > 0;
-}
 
 namespace
 {

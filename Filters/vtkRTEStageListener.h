@@ -30,9 +30,6 @@ RADIATIVETRANSFERFILTERS_EXPORT void SetStageListener(StageListener* listener);
 // again once a property or its input changes. Ignored when no filter of the suite is running.
 RADIATIVETRANSFERFILTERS_EXPORT void RequestStop();
 
-// Whether a filter of the suite is running in this process.
-RADIATIVETRANSFERFILTERS_EXPORT bool StageRunning();
-
 // While one is open, the listener is not told of the stages that run (a filter of the suite
 // run inside a render pass, by the RTE Volume representation: the GUI must not process events
 // there).
