@@ -48,19 +48,24 @@ bool pqRTEAbortButton::InGuiThread() const
 
 void pqRTEAbortButton::StageStarted()
 {
-  pqApplicationCore* core = pqApplicationCore::instance();
-  if (this->Active || !core || !this->InGuiThread())
+  if (this->Active || !pqApplicationCore::instance() || !this->InGuiThread())
   {
     return;
   }
   this->Active = true;
+  this->Armed = false;
   this->Pressed = false;
   this->LastEvents = -1;
   this->Stage.start();
   const char* press = std::getenv("RTE_TEST_PRESS_ABORT_AFTER");
   this->PressAfter = press && *press ? std::atof(press) : -1.0;
+}
+
+void pqRTEAbortButton::Arm()
+{
   // Everything in the main window but its status bar (the progress bar and the abort button)
   // stops taking input while events are processed during the stage.
+  this->Armed = true;
   this->Disabled.clear();
   if (QMainWindow* window = qobject_cast<QMainWindow*>(pqCoreUtilities::mainWidget()))
   {
@@ -73,7 +78,7 @@ void pqRTEAbortButton::StageStarted()
       }
     }
   }
-  core->getProgressManager()->setEnableAbort(true);
+  pqApplicationCore::instance()->getProgressManager()->setEnableAbort(true);
 }
 
 void pqRTEAbortButton::StageProgress()
@@ -83,9 +88,13 @@ void pqRTEAbortButton::StageProgress()
     return;
   }
   const qint64 now = this->Stage.elapsed();
-  if (this->LastEvents >= 0 && now - this->LastEvents < 50)
+  if (now < kArmAfterMs || (this->LastEvents >= 0 && now - this->LastEvents < 50))
   {
-    return;
+    return; // short stages leave the window as it is (no flicker)
+  }
+  if (!this->Armed)
+  {
+    this->Arm();
   }
   this->LastEvents = now;
   if (this->PressAfter >= 0.0 && !this->Pressed && now >= this->PressAfter * 1000.0)
@@ -103,6 +112,11 @@ void pqRTEAbortButton::StageEnded()
     return;
   }
   this->Active = false;
+  if (!this->Armed)
+  {
+    return;
+  }
+  this->Armed = false;
   for (const QPointer<QWidget>& w : this->Disabled)
   {
     if (w)
@@ -119,7 +133,7 @@ void pqRTEAbortButton::StageEnded()
 
 void pqRTEAbortButton::onAbort()
 {
-  if (this->Active)
+  if (this->Active && this->Armed)
   {
     std::fprintf(stderr, "RadiativeTransfer: abort pressed, stopping the running stage\n");
     rtevtk::RequestStop();

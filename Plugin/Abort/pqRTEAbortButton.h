@@ -6,7 +6,9 @@
 // ParaView 5.11 processes no events while a filter runs, and enables the button only for its own
 // operations. So, as ParaView 6 later did for every filter: at the stage's progress checks
 // (every 50 ms at most) the client's events are processed, with the rest of the main window
-// disabled meanwhile so that nothing but the status bar (progress and abort) takes input.
+// disabled meanwhile so that nothing but the status bar (progress and abort) takes input. A
+// stage does this only once it has run for 0.3 s, so that short ones do not make the window
+// flicker.
 // On a pvserver the filters run in the server's processes, the client's button stays greyed:
 // TimeLimit bounds a run there (docs/Robustness.md).
 //
@@ -50,9 +52,13 @@ private Q_SLOTS:
 
 private:
   bool InGuiThread() const;
+  void Arm();
   void PressForTest();
 
-  bool Active = false;
+  // a stage arms the button (and disables the rest of the window) once it has run this long
+  static constexpr qint64 kArmAfterMs = 300;
+  bool Active = false; // a stage of the suite runs
+  bool Armed = false;  // the button is enabled and the window's events are processed
   QList<QPointer<QWidget>> Disabled; // main-window parts disabled while a stage runs
   QElapsedTimer Stage;               // since StageStarted
   qint64 LastEvents = -1;            // ms into the stage of the last processEvents
