@@ -29,16 +29,9 @@ if args.port:
 LoadPlugin(args.plugin, remote=False, ns=globals())
 
 W, H = 320, 240
-scene = RTEScene(Scene="Cloud", Dimensions=[48, 48, 24])
-scene.UpdatePipeline()
-init = RTEInitialApproximation(Input=scene, ExtinctionArray=["POINTS", "Extinction"],
-                               UseAlbedoArray=1, AlbedoArray=["POINTS", "Albedo"],
-                               UseAnisotropyArray=1, AnisotropyArray=["POINTS", "Anisotropy"],
-                               LightPosition=[24.0, -12.0, 16.0], LightPower=50.0)
-fcc = RTEFCCIteration(Input=init, NumberOfIterations=20, Tolerance=0.0)
-fcc.UpdatePipeline()
-ranks = int(servermanager.Fetch(fcc).GetFieldData().GetArray("NumberOfRanks").GetValue(0)) \
-    if servermanager.Fetch(fcc).GetFieldData().GetArray("NumberOfRanks") else 1
+scene, init, fcc = rtetest.cloud_solution(globals())
+ranks_array = servermanager.Fetch(fcc).GetFieldData().GetArray("NumberOfRanks")
+ranks = int(ranks_array.GetValue(0)) if ranks_array else 1
 
 view = rtetest.pixel_view([W, H])
 display = Show(fcc, view)

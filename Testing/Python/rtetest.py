@@ -125,3 +125,17 @@ def pixel_view(size):
     except AttributeError:
         pass
     return view
+
+
+def cloud_solution(ns, iterations=20):
+    """The 48 x 48 x 24 cloud with its albedo and anisotropy arrays, one light, and FCCIteration
+    run for `iterations` sweeps (the representation tests' pipeline); returns (scene, init, fcc)."""
+    scene = ns["RTEScene"](Scene="Cloud", Dimensions=[48, 48, 24])
+    scene.UpdatePipeline()
+    init = ns["RTEInitialApproximation"](
+        Input=scene, ExtinctionArray=["POINTS", "Extinction"], UseAlbedoArray=1,
+        AlbedoArray=["POINTS", "Albedo"], UseAnisotropyArray=1,
+        AnisotropyArray=["POINTS", "Anisotropy"], LightPosition=[24.0, -12.0, 16.0], LightPower=50.0)
+    fcc = ns["RTEFCCIteration"](Input=init, NumberOfIterations=iterations, Tolerance=0.0)
+    fcc.UpdatePipeline()
+    return scene, init, fcc

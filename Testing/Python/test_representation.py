@@ -30,14 +30,7 @@ EXPOSURE = 800.0
 args = rtetest.parse_args()
 rtetest.load_plugin(args.plugin, globals())
 
-scene = RTEScene(Scene="Cloud", Dimensions=[48, 48, 24])
-scene.UpdatePipeline()
-init = RTEInitialApproximation(Input=scene, ExtinctionArray=["POINTS", "Extinction"],
-                               UseAlbedoArray=1, AlbedoArray=["POINTS", "Albedo"],
-                               UseAnisotropyArray=1, AnisotropyArray=["POINTS", "Anisotropy"],
-                               LightPosition=[24.0, -12.0, 16.0], LightPower=50.0)
-fcc = RTEFCCIteration(Input=init, NumberOfIterations=20, Tolerance=0.0)
-fcc.UpdatePipeline()
+scene, init, fcc = rtetest.cloud_solution(globals())
 
 view = rtetest.pixel_view([W, H])
 display = Show(fcc, view)
