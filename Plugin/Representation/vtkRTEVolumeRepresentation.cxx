@@ -133,7 +133,8 @@ int vtkRTEVolumeRepresentation::ProcessViewRequest(
     vtkPVRenderView::SetDeliverToClientAndRenderingProcesses(inInfo, this, false, false);
     vtkPVRenderView::SetGeometryBounds(inInfo, this, this->DataBounds);
     vtkPVRenderView::SetRequiresDistributedRendering(inInfo, this, true);
-    if (ranks > 1)
+    vtkPVRenderView* rview = vtkPVRenderView::SafeDownCast(this->GetView());
+    if (ranks > 1 && rview && rview->GetRemoteRenderingAvailable())
     {
       // translucent: ParaView composites the ranks' frames in visibility order (rank 0 holds
       // the whole image, the others transparent pixels)
@@ -149,13 +150,36 @@ int vtkRTEVolumeRepresentation::ProcessViewRequest(
   else if (request_type == vtkPVView::REQUEST_RENDER())
   {
     this->Mapper->SetWholeExtent(this->WholeExtent);
-    if (vtkPVRenderView* rview = vtkPVRenderView::SafeDownCast(this->GetView()))
+    vtkPVRenderView* rview = vtkPVRenderView::SafeDownCast(this->GetView());
+    if (rview)
     {
       // the view's background as the renderer has it before the frame's compositing
       vtkRenderer* renderer = rview->GetRenderer();
       this->Mapper->SetViewBackground(renderer->GetBackground(), renderer->GetBackground2(),
         renderer->GetGradientBackground());
     }
+    if (ranks > 1 && rview && !rview->GetRemoteRenderingAvailable())
+    {
+      // ParaView renders this frame on rank 0 alone (a rank could not open a display when the
+      // view was made): its slab is not the volume, and the other ranks take no part in the
+      // frame, so the representation draws nothing rather than a part, and says why (once)
+      if (!this->ReportedNoParallelRendering)
+      {
+        vtkErrorMacro("RTE Volume draws nothing: the view renders on rank 0 alone (ParaView "
+                      "found no OpenGL on some of the "
+          << ranks
+          << " ranks when the view was made), and this rank holds only its slab of the "
+             "volume. Check that every rank can open a display (DISPLAY, Xvfb; pvbatch and "
+             "pvserver skip that probe with --disable-xdisplay-test), or use RTE Volume "
+             "Render, which composites without the view. ParaView 5.11 may then wait for the "
+             "other ranks in its compositing (docs/Distributed.md).");
+        this->ReportedNoParallelRendering = true;
+      }
+      this->Mapper->SetRanks(1, 0);
+      this->Mapper->SetInputDataObject(nullptr);
+      return 1;
+    }
+    this->ReportedNoParallelRendering = false;
     this->Mapper->SetRanks(ranks, controller ? controller->GetLocalProcessId() : 0);
     this->Mapper->SetInputDataObject(vtkPVView::GetDeliveredPiece(inInfo, this));
   }

@@ -71,6 +71,7 @@ protected:
   double DataBounds[6];
   int WholeExtent[6] = { 0, -1, 0, -1, 0, -1 };
   double WholeBounds[6] = { 0.0, -1.0, 0.0, -1.0, 0.0, -1.0 }; // of the whole grid
+  bool ReportedNoParallelRendering = false; // the error of a view without parallel rendering
 
 private:
   vtkRTEVolumeRepresentation(const vtkRTEVolumeRepresentation&) = delete;

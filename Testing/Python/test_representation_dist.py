@@ -42,27 +42,47 @@ env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIR
 
 
 X_FAILURE = "bad X server connection"  # Xvfb refusing a connection: seen under load, not the test's
+# ParaView probes every rank's display when a view is made (XOpenDisplay and an OpenGL window);
+# when Xvfb refuses one rank that probe under load, ParaView 5.11 renders on rank 0 alone and
+# its IceT pass waits for the other ranks forever (seen in CI; a plain Sphere does the same).
+# The runs skip the probe: a rank that cannot connect then stops with X_FAILURE (run again).
+NO_PROBE = "--disable-xdisplay-test"
+RUN_TIMEOUT = 240  # s; a run takes 5-10 s here, about 25 s under CI's load
 
 
 def run(cmd, label, attempts=3):
     """Run `cmd`; again (up to `attempts` times) when a process could not connect to the X
-    server, which Xvfb does now and then under load (printed)."""
+    server, which Xvfb does now and then under load, or when it did not end in RUN_TIMEOUT
+    (printed)."""
     for attempt in range(attempts):
         t = time.time()
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                             start_new_session=True)
+        try:
+            out, err = p.communicate(timeout=RUN_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            os.killpg(os.getpgid(p.pid), signal.SIGKILL)
+            out, err = p.communicate()
+            print("%s: did not end in %d s (killed)" % (label, RUN_TIMEOUT))
+            print(out[-3000:])
+            print(err[-3000:])
+            if attempt + 1 < attempts:
+                print("%s: running it again" % label)
+                continue
+            return -1
         print("%s: exit %d in %.1f s" % (label, p.returncode, time.time() - t))
-        if p.returncode != 0 and X_FAILURE in p.stdout + p.stderr and attempt + 1 < attempts:
+        if p.returncode != 0 and X_FAILURE in out + err and attempt + 1 < attempts:
             print("%s: a process could not connect to the X server: running it again" % label)
             continue
         if p.returncode != 0:
-            print(p.stdout[-3000:])
-            print(p.stderr[-3000:])
+            print(out[-3000:])
+            print(err[-3000:])
         return p.returncode
 
 
 def pvbatch_run(ranks):
     out = os.path.join(work, "np%d" % ranks)
-    cmd = [args.pvbatch, script, "--plugin", args.plugin, "--out", out]
+    cmd = [args.pvbatch, NO_PROBE, script, "--plugin", args.plugin, "--out", out]
     if ranks > 1:
         cmd = [args.mpiexec, "--oversubscribe", "-np", str(ranks)] + cmd
     return out if run(cmd, "pvbatch on %d rank(s)" % ranks) == 0 else None
@@ -74,7 +94,8 @@ def pvserver_run(ranks, attempts=3):
             s.bind(("localhost", 0))
             port = s.getsockname()[1]
         server = subprocess.Popen(
-            [args.mpiexec, "--oversubscribe", "-np", str(ranks), args.pvserver, "--server-port=%d" % port],
+            [args.mpiexec, "--oversubscribe", "-np", str(ranks), args.pvserver, NO_PROBE,
+             "--server-port=%d" % port],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, start_new_session=True)
         out = os.path.join(work, "pvserver%d" % ranks)
         rc, log = 1, ""
