@@ -2,11 +2,14 @@
 // checks every backend makes before it allocates.
 #pragma once
 
+#include "rte/Acceleration.h"
 #include "rte/Backend.h"
 #include "rte/Physics.h"
 #include "rte/Problem.h"
 
+#include <memory>
 #include <string>
+#include <vector>
 
 namespace rte
 {
@@ -33,5 +36,69 @@ Status CheckAllocation(const Backend& backend, const char* what, std::size_t byt
 
 // Human-readable byte counts ("2.50 GB").
 std::string FormatBytes(std::size_t bytes);
+
+// The buffers of the synthetic correction solved on a GPU (CudaSynthetic, OpenCLSynthetic derive
+// from this): one list of what SyntheticOperator holds, for every device backend. `Buffer` is the
+// backend's buffer; alloc(Buffer&, bytes, host data or nullptr, what) -> Status allocates it and
+// copies the host data when given (0 bytes: a valid buffer, nothing copied).
+template <class Buffer>
+struct SyntheticBuffers
+{
+  static constexpr int kGridVectors = 9; // X B R Change Residual Z Direction ADirection Solution
+  struct Level
+  {
+    std::size_t n = 0;
+    Buffer RowStart, Col, Cond, Diag, MemberStart, Members, ParentAggregate;
+    Buffer V[3]; // X B R
+  };
+  Buffer G, Diag, Active, Before, Inverse, Partials;
+  Buffer Grid[kGridVectors];
+  std::vector<std::unique_ptr<Level>> Levels;
+
+  std::size_t N(int level) const { return this->Levels[level]->n; }
+
+  // every array of `op` (for a radiance of `points` points) and `partials` floats of the dot
+  // products' partial sums
+  template <class Alloc>
+  Status Allocate(const SyntheticOperator& op, std::size_t points, std::size_t partials, Alloc alloc)
+  {
+    const std::size_t n = static_cast<std::size_t>(op.stencil.n);
+    if (n != points)
+      return Status::Error(ErrorCode::InvalidState, "the synthetic operator does not match the radiance");
+    const std::size_t f = sizeof(float), i = sizeof(int);
+    this->Levels.clear();
+    for (std::size_t l = 0; l <= op.levels.size(); ++l)
+      this->Levels.emplace_back(new Level);
+    this->Levels[0]->n = n;
+    Status st = alloc(this->G, op.G.size() * f, op.G.data(), "the acceleration's conductances");
+    if (st) st = alloc(this->Diag, n * f, op.diag.data(), "the acceleration's diagonal");
+    if (st) st = alloc(this->Active, n * i, op.active.data(), "the acceleration's points");
+    if (st) st = alloc(this->Before, n * f, nullptr, "the acceleration's mean radiance");
+    for (int v = 0; st && v < kGridVectors; ++v)
+      st = alloc(this->Grid[v], n * f, nullptr, "the acceleration's vectors");
+    const char* coarse = "the acceleration's coarse levels";
+    for (std::size_t l = 1; st && l < this->Levels.size(); ++l)
+    {
+      const SyntheticOperator::Coarse& c = op.levels[l - 1];
+      Level& L = *this->Levels[l];
+      L.n = c.n;
+      st = alloc(L.RowStart, c.rowStart.size() * i, c.rowStart.data(), coarse);
+      if (st) st = alloc(L.Col, c.col.size() * i, c.col.data(), coarse);
+      if (st) st = alloc(L.Cond, c.cond.size() * f, c.cond.data(), coarse);
+      if (st) st = alloc(L.Diag, c.n * f, c.diag.data(), coarse);
+      if (st) st = alloc(L.MemberStart, c.memberStart.size() * i, c.memberStart.data(), coarse);
+      if (st) st = alloc(L.Members, c.members.size() * i, c.members.data(), coarse);
+      if (st) st = alloc(L.ParentAggregate, c.parentAggregate.size() * i, c.parentAggregate.data(), coarse);
+      for (int v = 0; st && v < 3; ++v)
+        st = alloc(L.V[v], c.n * f, nullptr, "the acceleration's coarse vectors");
+    }
+    if (st && !op.coarsestInverse.empty())
+      st = alloc(this->Inverse, op.coarsestInverse.size() * f, op.coarsestInverse.data(),
+        "the acceleration's coarsest inverse");
+    if (st)
+      st = alloc(this->Partials, partials * f, nullptr, "the acceleration's dot products");
+    return st;
+  }
+};
 
 } // namespace rte

@@ -330,7 +330,7 @@ Status LaunchCheck(const char* what)
 
 // The synthetic correction solved on the GPU (rte/Acceleration.h, SyntheticDevice), next to the
 // session's radiance; only the dot products' block sums come back to the host.
-class CudaSynthetic : public SyntheticDevice
+class CudaSynthetic : public SyntheticDevice, private SyntheticBuffers<DeviceBuffer>
 {
 public:
   CudaSynthetic(DeviceBuffer& radiance, std::size_t points)
@@ -342,39 +342,9 @@ public:
   Status Upload(const SyntheticOperator& op) override
   {
     this->Op = &op;
-    const std::size_t n = static_cast<std::size_t>(op.stencil.n);
-    if (n != this->Points)
-      return Status::Error(ErrorCode::InvalidState, "the synthetic operator does not match the radiance");
-    this->Levels.clear();
-    for (std::size_t l = 0; l <= op.levels.size(); ++l)
-      this->Levels.emplace_back(new LevelBuffers);
-    this->Levels[0]->n = n;
-    Status st = Alloc(this->G, op.G.size() * 4, op.G.data(), "the acceleration's conductances");
-    if (st) st = Alloc(this->Diag, n * 4, op.diag.data(), "the acceleration's diagonal");
-    if (st) st = Alloc(this->Active, n * 4, op.active.data(), "the acceleration's points");
-    if (st) st = Alloc(this->Before, n * 4, nullptr, "the acceleration's mean radiance");
-    for (int v = 0; st && v < kGridVectors; ++v)
-      st = Alloc(this->Grid[v], n * 4, nullptr, "the acceleration's vectors");
-    for (std::size_t l = 1; st && l < this->Levels.size(); ++l)
-    {
-      const SyntheticOperator::Coarse& c = op.levels[l - 1];
-      LevelBuffers& L = *this->Levels[l];
-      L.n = c.n;
-      st = Alloc(L.RowStart, c.rowStart.size() * 4, c.rowStart.data(), "the acceleration's coarse levels");
-      if (st) st = Alloc(L.Col, c.col.size() * 4, c.col.data(), "the acceleration's coarse levels");
-      if (st) st = Alloc(L.Cond, c.cond.size() * 4, c.cond.data(), "the acceleration's coarse levels");
-      if (st) st = Alloc(L.Diag, c.n * 4, c.diag.data(), "the acceleration's coarse levels");
-      if (st) st = Alloc(L.MemberStart, c.memberStart.size() * 4, c.memberStart.data(), "the acceleration's coarse levels");
-      if (st) st = Alloc(L.Members, c.members.size() * 4, c.members.data(), "the acceleration's coarse levels");
-      if (st) st = Alloc(L.ParentAggregate, c.parentAggregate.size() * 4, c.parentAggregate.data(), "the acceleration's coarse levels");
-      for (int v = 0; st && v < 3; ++v)
-        st = Alloc(L.V[v], c.n * 4, nullptr, "the acceleration's coarse vectors");
-    }
-    if (st && !op.coarsestInverse.empty())
-      st = Alloc(this->Inverse, op.coarsestInverse.size() * 4, op.coarsestInverse.data(), "the acceleration's coarsest inverse");
-    if (st)
-      st = Alloc(this->Partials, kDotBlocks * 4, nullptr, "the acceleration's dot products");
-    return st;
+    return this->Allocate(op, this->Points, kDotBlocks,
+      [](DeviceBuffer& b, std::size_t bytes, const void* host, const char* what)
+      { return Alloc(b, bytes, host, what); });
   }
 
   Status Snapshot() override
@@ -401,7 +371,7 @@ public:
         this->Vec(0, in), this->Vec(0, out));
       return LaunchCheck("the acceleration's operator");
     }
-    const LevelBuffers& L = *this->Levels[level];
+    const Level& L = *this->Levels[level];
     SynRowKernel<<<Blocks(n), kBlock>>>(n, L.RowStart.i(), L.Col.i(), L.Cond.f(), L.Diag.f(),
       this->Vec(level, in), this->Vec(level, out));
     return LaunchCheck("the acceleration's coarse operator");
@@ -418,7 +388,7 @@ public:
 
   Status Restrict(int level) override
   {
-    const LevelBuffers& C = *this->Levels[level + 1];
+    const Level& C = *this->Levels[level + 1];
     const long n = static_cast<long>(C.n);
     SynRestrictKernel<<<Blocks(n), kBlock>>>(n, C.MemberStart.i(), C.Members.i(),
       this->Vec(level, SynVec::B), this->Vec(level, SynVec::R), this->Vec(level + 1, SynVec::B));
@@ -427,7 +397,7 @@ public:
 
   Status Prolong(int level) override
   {
-    const LevelBuffers& C = *this->Levels[level + 1];
+    const Level& C = *this->Levels[level + 1];
     const long n = static_cast<long>(this->N(level));
     SynProlongKernel<<<Blocks(n), kBlock>>>(n, C.ParentAggregate.i(), this->Vec(level, SynVec::X),
       this->Vec(level + 1, SynVec::X));
@@ -494,16 +464,8 @@ public:
   }
 
 private:
-  static constexpr int kGridVectors = 9; // X B R Change Residual Z Direction ADirection Solution
   static constexpr int kDotBlocks = 264;  // 2 blocks per SM of an H100
-  struct LevelBuffers
-  {
-    std::size_t n = 0;
-    DeviceBuffer RowStart, Col, Cond, Diag, MemberStart, Members, ParentAggregate;
-    DeviceBuffer V[3]; // X B R
-  };
   static unsigned Blocks(long n) { return static_cast<unsigned>((std::max(n, 1L) + kBlock - 1) / kBlock); }
-  std::size_t N(int level) const { return this->Levels[level]->n; }
   float* Vec(int level, SynVec v)
   {
     const int i = static_cast<int>(v);
@@ -513,9 +475,6 @@ private:
   DeviceBuffer& Radiance;
   std::size_t Points;
   const SyntheticOperator* Op = nullptr;
-  DeviceBuffer G, Diag, Active, Before, Inverse, Partials;
-  DeviceBuffer Grid[kGridVectors];
-  std::vector<std::unique_ptr<LevelBuffers>> Levels;
 };
 
 // ---------------------------------------------------------------- the iteration

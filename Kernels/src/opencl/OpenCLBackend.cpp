@@ -296,7 +296,7 @@ cl_int Arg(cl_kernel k, cl_uint i, const T& v)
 
 // The synthetic correction solved on the OpenCL device (rte/Acceleration.h, SyntheticDevice):
 // the element loops of rte/SyntheticKernels.h on buffers next to the session's radiance.
-class OpenCLSynthetic : public SyntheticDevice
+class OpenCLSynthetic : public SyntheticDevice, private SyntheticBuffers<Buffer>
 {
 public:
   OpenCLSynthetic(OpenCLContext& cl, Buffer& radiance, std::size_t points)
@@ -326,40 +326,9 @@ public:
         return Status::Error(ErrorCode::BackendError, std::string("clCreateKernel ") + names[i] + ": " + ClError(e));
     }
     this->Op = &op;
-    const std::size_t n = static_cast<std::size_t>(op.stencil.n);
-    if (n != this->Points)
-      return Status::Error(ErrorCode::InvalidState, "the synthetic operator does not match the radiance");
-    this->Levels.clear();
-    for (std::size_t l = 0; l <= op.levels.size(); ++l)
-      this->Levels.emplace_back(new LevelBuffers);
-    Status st = this->CL.Alloc(this->G, op.G.size() * 4, op.G.data(), "the acceleration's conductances");
-    if (st) st = this->CL.Alloc(this->Diag, n * 4, op.diag.data(), "the acceleration's diagonal");
-    if (st) st = this->CL.Alloc(this->Active, n * 4, op.active.data(), "the acceleration's points");
-    if (st) st = this->CL.Alloc(this->Before, n * 4, nullptr, "the acceleration's mean radiance");
-    for (int v = 0; st && v < kGridVectors; ++v)
-      st = this->CL.Alloc(this->Grid[v], n * 4, nullptr, "the acceleration's vectors");
-    for (std::size_t l = 1; st && l < this->Levels.size(); ++l)
-    {
-      const SyntheticOperator::Coarse& c = op.levels[l - 1];
-      LevelBuffers& L = *this->Levels[l];
-      L.n = c.n;
-      st = this->CL.Alloc(L.RowStart, c.rowStart.size() * 4, c.rowStart.data(), "the acceleration's coarse levels");
-      if (st) st = this->CL.Alloc(L.Col, std::max<std::size_t>(1, c.col.size()) * 4, c.col.empty() ? nullptr : c.col.data(), "the acceleration's coarse levels");
-      if (st) st = this->CL.Alloc(L.Cond, std::max<std::size_t>(1, c.cond.size()) * 4, c.cond.empty() ? nullptr : c.cond.data(), "the acceleration's coarse levels");
-      if (st) st = this->CL.Alloc(L.Diag, c.n * 4, c.diag.data(), "the acceleration's coarse levels");
-      if (st) st = this->CL.Alloc(L.MemberStart, c.memberStart.size() * 4, c.memberStart.data(), "the acceleration's coarse levels");
-      if (st) st = this->CL.Alloc(L.Members, std::max<std::size_t>(1, c.members.size()) * 4, c.members.empty() ? nullptr : c.members.data(), "the acceleration's coarse levels");
-      if (st) st = this->CL.Alloc(L.ParentAggregate, c.parentAggregate.size() * 4, c.parentAggregate.data(), "the acceleration's coarse levels");
-      for (int v = 0; st && v < 3; ++v)
-        st = this->CL.Alloc(L.V[v], c.n * 4, nullptr, "the acceleration's coarse vectors");
-    }
-    if (st && !op.coarsestInverse.empty())
-      st = this->CL.Alloc(this->Inverse, op.coarsestInverse.size() * 4, op.coarsestInverse.data(), "the acceleration's coarsest inverse");
-    this->DotGroups = 256;
-    if (st)
-      st = this->CL.Alloc(this->Partials, this->DotGroups * 4, nullptr, "the acceleration's dot products");
-    this->Levels[0]->n = n;
-    return st;
+    return this->Allocate(op, this->Points, kDotGroups,
+      [this](Buffer& b, std::size_t bytes, const void* host, const char* what)
+      { return this->CL.Alloc(b, bytes, host, what); });
   }
 
   Status Snapshot() override
@@ -388,7 +357,7 @@ public:
         Arg(k, 3, this->Vec(0, in)) | Arg(k, 4, this->Vec(0, out));
       return this->Go(e, k, this->N(0), "the acceleration's operator");
     }
-    const LevelBuffers& L = *this->Levels[level];
+    const Level& L = *this->Levels[level];
     cl_kernel k = this->Kernels[kRow];
     const cl_long n = this->N(level);
     cl_int e = Arg(k, 0, n) | Arg(k, 1, L.RowStart.mem) | Arg(k, 2, L.Col.mem) | Arg(k, 3, L.Cond.mem) |
@@ -408,7 +377,7 @@ public:
 
   Status Restrict(int level) override
   {
-    const LevelBuffers& C = *this->Levels[level + 1];
+    const Level& C = *this->Levels[level + 1];
     cl_kernel k = this->Kernels[kRestrict];
     const cl_long n = this->N(level + 1);
     cl_int e = Arg(k, 0, n) | Arg(k, 1, C.MemberStart.mem) | Arg(k, 2, C.Members.mem) |
@@ -419,7 +388,7 @@ public:
 
   Status Prolong(int level) override
   {
-    const LevelBuffers& C = *this->Levels[level + 1];
+    const Level& C = *this->Levels[level + 1];
     cl_kernel k = this->Kernels[kProlong];
     const cl_long n = this->N(level);
     cl_int e = Arg(k, 0, n) | Arg(k, 1, C.ParentAggregate.mem) | Arg(k, 2, this->Vec(level, SynVec::X)) |
@@ -475,8 +444,8 @@ public:
     const cl_long n = this->N(level);
     cl_int e = Arg(k, 0, n) | Arg(k, 1, this->Vec(level, a)) | Arg(k, 2, this->Vec(level, b)) |
       Arg(k, 3, this->Partials.mem) | clSetKernelArg(k, 4, this->CL.GroupSize * sizeof(float), nullptr);
-    Status st = this->Go(e, k, this->DotGroups * this->CL.GroupSize, "the acceleration's dot product");
-    std::vector<float> partials(this->DotGroups);
+    Status st = this->Go(e, k, kDotGroups * this->CL.GroupSize, "the acceleration's dot product");
+    std::vector<float> partials(kDotGroups);
     if (st)
       st = this->CL.Read(this->Partials, 0, partials.size() * 4, partials.data());
     out = 0.0;
@@ -506,14 +475,7 @@ public:
 private:
   enum { kSnapshot, kMeanChange, kStencil, kRow, kJacobi, kRestrict, kProlong, kDense, kAxpy, kXpay,
          kDot, kFinish, kKernels };
-  static constexpr int kGridVectors = 9; // X B R Change Residual Z Direction ADirection Solution
-  struct LevelBuffers
-  {
-    std::size_t n = 0;
-    Buffer RowStart, Col, Cond, Diag, MemberStart, Members, ParentAggregate;
-    Buffer V[3]; // X B R
-  };
-  std::size_t N(int level) const { return this->Levels[level]->n; }
+  static constexpr std::size_t kDotGroups = 256; // work groups of the dot products
   cl_mem Vec(int level, SynVec v)
   {
     const int i = static_cast<int>(v);
@@ -531,10 +493,6 @@ private:
   std::size_t Points;
   const SyntheticOperator* Op = nullptr;
   cl_kernel Kernels[kKernels] = {};
-  Buffer G, Diag, Active, Before, Inverse, Partials;
-  Buffer Grid[kGridVectors];
-  std::vector<std::unique_ptr<LevelBuffers>> Levels;
-  std::size_t DotGroups = 256;
 };
 
 class OpenCLIteration : public IterationSession
