@@ -72,11 +72,16 @@ RTE_FN void rteDomainBox(RteVolume vol, RteVec3* lo, RteVec3* hi)
                 ((float)vol.nz - 0.5f) * vol.sz);
 }
 
-/* Continuous index along one axis, clamped to the points; base index and fraction. */
-RTE_FN int rteAxisCell(float x, float s, int n, float* frac)
+/* Continuous index along one axis; base index and fraction. hold != 0: clamped to the points
+ * (the outer value held into the domain box's half spacing beyond them); hold == 0: linear
+ * beyond the outer points (the fraction may leave [0, 1] there). */
+RTE_FN int rteAxisCellMode(float x, float s, int n, int hold, float* frac)
 {
   float u = x / s;
-  u = RTE_FMIN(RTE_FMAX(u, 0.0f), (float)(n - 1));
+  if (hold)
+  {
+    u = RTE_FMIN(RTE_FMAX(u, 0.0f), (float)(n - 1));
+  }
   int i = (int)RTE_FLOOR(u);
   if (i > n - 2)
   {
@@ -90,15 +95,16 @@ RTE_FN int rteAxisCell(float x, float s, int n, float* frac)
   return i;
 }
 
-/* Trilinear sample of component c of an interleaved field with `stride` components. The z
- * axis is sampled in storage coordinates: pass z relative to storage layer 0. */
-RTE_FN float rteSampleTrilinear(const RTE_GLOBAL float* field, int stride, int c, RteVolume vol,
-                                RteVec3 x)
+/* Trilinear sample of component c of an interleaved field with `stride` components, the outer
+ * values held (hold != 0) or continued linearly (hold == 0) beyond the outer points. The z axis
+ * is sampled in storage coordinates: pass z relative to storage layer 0. */
+RTE_FN float rteSampleTrilinearMode(const RTE_GLOBAL float* field, int stride, int c, RteVolume vol,
+                                    RteVec3 x, int hold)
 {
   float fx, fy, fz;
-  int i = rteAxisCell(x.x, vol.sx, vol.nx, &fx);
-  int j = rteAxisCell(x.y, vol.sy, vol.ny, &fy);
-  int k = rteAxisCell(x.z, vol.sz, vol.nz, &fz);
+  int i = rteAxisCellMode(x.x, vol.sx, vol.nx, hold, &fx);
+  int j = rteAxisCellMode(x.y, vol.sy, vol.ny, hold, &fy);
+  int k = rteAxisCellMode(x.z, vol.sz, vol.nz, hold, &fz);
   int di = vol.nx > 1 ? 1 : 0;
   int dj = vol.ny > 1 ? vol.nx : 0;
   RteIndex dk = vol.nz > 1 ? (RteIndex)vol.nx * vol.ny : 0;
@@ -112,6 +118,23 @@ RTE_FN float rteSampleTrilinear(const RTE_GLOBAL float* field, int stride, int c
   float c0 = c00 + fy * (c10 - c00);
   float c1 = c01 + fy * (c11 - c01);
   return c0 + fz * (c1 - c0);
+}
+
+/* Trilinear sample, the outer values held beyond the outer points (the medium's properties). */
+RTE_FN float rteSampleTrilinear(const RTE_GLOBAL float* field, int stride, int c, RteVolume vol,
+                                RteVec3 x)
+{
+  return rteSampleTrilinearMode(field, stride, c, vol, x, 1);
+}
+
+/* Trilinear sample continued linearly beyond the outer points. For a field that varies linearly
+ * across the boundary, as the optical depth from a light outside a face does (0 at the face,
+ * sigma_t h/2 at the first points), holding it would darken the first half cell by up to
+ * e^(-sigma_t h/2) (measured against Mitsuba: 5 % of a lit cube's single scattering). */
+RTE_FN float rteSampleTrilinearExtrapolated(const RTE_GLOBAL float* field, int stride, int c,
+                                            RteVolume vol, RteVec3 x)
+{
+  return rteSampleTrilinearMode(field, stride, c, vol, x, 0);
 }
 
 /* Ray march from `from` to `to` (paper eq. 6): optical depth tau = int sigma_t ds and the

@@ -157,9 +157,16 @@ RTE_FN void rteRenderRay(RteVec3 origin, RteVec3 dir, RteRenderParams rp,
     float a = rteSampleTrilinear(albedo, 1, 0, rp.vol, xs);
     float g = rp.uniformAnisotropy ? anisotropy[0] : rteSampleTrilinear(anisotropy, 1, 0, rp.vol, xs);
     float sIn = rteSampleTrilinear(mediaView, 1, 0, rp.vol, xs);
+    const int margin = xs.x < 0.0f || xs.y < 0.0f || xs.z < 0.0f ||
+      xs.x > (float)(rp.vol.nx - 1) * rp.vol.sx || xs.y > (float)(rp.vol.ny - 1) * rp.vol.sy ||
+      xs.z > (float)(rp.vol.nz - 1) * rp.vol.sz;
     for (int l = 0; l < rp.numLights; ++l)
     {
-      float tau = rteSampleTrilinear(opticalDepth, rp.numLights, l, rp.vol, xs);
+      /* in the half spacing beyond the outer points, linear: the optical depth from a light
+       * outside a face falls to 0 at the face (rteSampleTrilinearExtrapolated) */
+      float tau = margin
+        ? RTE_FMAX(rteSampleTrilinearExtrapolated(opticalDepth, rp.numLights, l, rp.vol, xs), 0.0f)
+        : rteSampleTrilinear(opticalDepth, rp.numLights, l, rp.vol, xs);
       sIn += rteDirectInScatterTowards(x, towardsEye, g, lights[l], tau, rp.ballRadius);
     }
     float stepOpacity = rteOpacity(st, h);
