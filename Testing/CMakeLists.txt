@@ -108,6 +108,12 @@ rte_add_pvbatch_test(Physics.Inputs test_inputs.py)
 rte_add_pvbatch_test(Plugin.Effects test_effects.py)
 rte_add_pvbatch_test(Plugin.Outputs test_outputs.py)
 rte_add_pvbatch_test(Plugin.Representation test_representation.py RENDERS)
+# RTE Volume Render's image against Mitsuba 3 (an independent path tracer; references committed
+# in Testing/Data/Mitsuba, made by Testing/Reference/mitsuba_images.py)
+rte_add_pvbatch_test(Reference.MitsubaImages test_mitsuba_images.py LABELS "reference;accuracy")
+# the same bounds on the OpenCL backend (PoCL in CI), two scenes
+rte_add_pvbatch_test(Reference.MitsubaImages.OpenCL test_mitsuba_images.py LABELS "reference;accuracy"
+  ARGS --backend 2 --scenes sphere_g0,cube_g0 --json mitsuba_images_opencl.json)
 foreach (group arrays values structure properties resources)
   rte_add_pvbatch_test(BadInput.${group} test_bad_input.py ARGS --group ${group} LABELS "badinput")
 endforeach ()

@@ -1,0 +1,131 @@
+"""Reference.MitsubaImages: RTE Volume Render's image against an independent path tracer,
+Mitsuba 3 (volpath), on the scenes of Testing/Reference/image_scenes.py: a sphere lit from
+outside at g = 0 and g = 0.6, a cube lit through a face, and RTE Scene's cloud; same medium
+(read from the reference file, so both sides see the same point values), light and camera. The references
+(Testing/Data/Mitsuba/*.npz) were made by Testing/Reference/mitsuba_images.py; they share no
+code with this project (Mitsuba's own delta tracking, phase sampling, next-event estimation).
+
+Measured (relative L2 over the image, printed next to its bound): the single-scattering image
+(IncludeMediaTerm off, against Mitsuba at max_depth 2) checks the direct term, the ray march and
+the render; the full image (the pipeline's defaults: InitialApproximation, FCCIteration,
+VolumeRender) checks the media term too. The issue's target for the full image is 3 %; it is
+not met on the spheres and the cloud, so the bounds below are regression bounds over the errors
+measured on 2026-12-18 (docs/Accuracy.md, "Images against Mitsuba 3"), and the test prints
+whether the target is met. The references' own noise (two renders of half the samples each)
+is part of each measured error.
+This project's pixel is the ray through its centre, Mitsuba's the average over the pixel: the
+check renders SUPERSAMPLE^2 rays per pixel and averages them.
+"""
+import json
+import os
+
+import numpy as np
+from paraview import servermanager
+from paraview.simple import *  # noqa: F401,F403
+from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
+from vtkmodules.vtkCommonDataModel import vtkImageData
+
+import rtetest
+
+SUPERSAMPLE = 3
+TARGET = 0.03  # the issue's target for the full image
+NOISE = 0.025  # the references' own noise must stay below this (relative L2 of the mean)
+# scene: (single-scattering bound, full-image bound), about 1.2x the errors measured on
+# 2026-12-18 (VM, CPU backend; docs/accuracy/mitsuba_images.json)
+BOUNDS = {"sphere_g0": (0.040, 0.11), "sphere_g06": (0.040, 0.09), "cube_g0": (0.020, 0.075),
+          "cloud": (0.015, 0.11)}
+
+
+def extra(ap):
+    ap.add_argument("--scenes", default="sphere_g0,sphere_g06,cube_g0,cloud")
+    ap.add_argument("--backend", type=int, default=0, help="the filters' Backend (0 Auto, 1 CPU, 2 OpenCL, 3 CUDA)")
+    ap.add_argument("--json", default="mitsuba_images.json", help="results, in --work")
+
+
+args = rtetest.parse_args(extra)
+rtetest.load_plugin(args.plugin, globals())
+
+
+def medium_source(ref):
+    st = ref["sigma_t"]
+    nz, ny, nx = st.shape
+    img = vtkImageData()
+    img.SetDimensions(nx, ny, nz)
+    img.SetSpacing(*[float(v) for v in ref["spacing"]])
+    img.SetOrigin(*[float(v) for v in ref["origin"]])
+    for name, key in (("Extinction", "sigma_t"), ("Albedo", "albedo"), ("Anisotropy", "anisotropy")):
+        a = numpy_to_vtk(np.ascontiguousarray(ref[key], dtype=np.float32).ravel(), deep=1)
+        a.SetName(name)
+        img.GetPointData().AddArray(a)
+    src = TrivialProducer()
+    src.GetClientSideObject().SetOutput(img)
+    return src
+
+
+def render(solution, ref, include_media):
+    w, h = (int(v) for v in ref["full"].shape[::-1])
+    r = RTEVolumeRender(Input=solution, CameraMode="Custom", CameraPosition=[float(v) for v in ref["eye"]],
+                        CameraFocalPoint=[float(v) for v in ref["target"]],
+                        CameraViewUp=[float(v) for v in ref["up"]], CameraViewAngle=float(ref["fov"]),
+                        ImageResolution=[SUPERSAMPLE * w, SUPERSAMPLE * h], IncludeMediaTerm=include_media,
+                        Backend=args.backend)
+    img = servermanager.Fetch(r)
+    Delete(r)
+    backends.add(img.GetFieldData().GetAbstractArray("VolumeRenderBackend").GetValue(0))
+    rad = vtk_to_numpy(img.GetPointData().GetArray("Radiance")).astype(float)
+    rad = rad.reshape(SUPERSAMPLE * h, SUPERSAMPLE * w)
+    return rad.reshape(h, SUPERSAMPLE, w, SUPERSAMPLE).mean(axis=(1, 3))
+
+
+def relative_l2(image, reference):
+    reference = reference.astype(float)
+    return float(np.sqrt(np.sum((image - reference) ** 2) / np.sum(reference ** 2)))
+
+
+results = {}
+backends = set()  # what each stage ran on (printed)
+for name in args.scenes.split(","):
+    ref = dict(np.load(os.path.join(args.data, "Mitsuba", name + ".npz")))
+    meta = json.loads(str(ref["meta"]))
+    src = medium_source(ref)
+    init = RTEInitialApproximation(Input=src, ExtinctionArray=["POINTS", "Extinction"], UseAlbedoArray=1,
+                                   AlbedoArray=["POINTS", "Albedo"], UseAnisotropyArray=1,
+                                   AnisotropyArray=["POINTS", "Anisotropy"],
+                                   LightPosition=[float(v) for v in ref["light"]], LightPower=float(ref["power"]),
+                                   Backend=args.backend)
+    fcc = RTEFCCIteration(Input=init, Backend=args.backend)
+    single = render(init, ref, 0)
+    full = render(fcc, ref, 1)
+    solution = servermanager.Fetch(fcc).GetFieldData()
+    backends.update(solution.GetAbstractArray(k).GetValue(0) for k in ("InitialApproximationBackend", "FCCIterationBackend"))
+    e_single = relative_l2(single, ref["single"])
+    e_full = relative_l2(full, ref["full"])
+    power_ratio = float(full.sum() / ref["full"].astype(float).sum())
+    # the multiply scattered part: the full image less single scattering, on both sides
+    multiple_ratio = float((full.sum() - single.sum()) / (ref["full"].astype(float).sum() - ref["single"].astype(float).sum()))
+    b_single, b_full = BOUNDS[name]
+    print("%s: Mitsuba %s spp (noise %.4f full, %.4f single); image power, ours / Mitsuba: %.4f (single "
+          "scattering %.4f, the multiply scattered part %.4f)" % (
+              name, meta["spp"], meta["noise_full"], meta["noise_single"], power_ratio,
+              float(single.sum() / ref["single"].astype(float).sum()), multiple_ratio))
+    rtetest.check(meta["noise_full"] < NOISE and meta["noise_single"] < NOISE,
+                  "%s: the references' own noise (relative L2 of the mean; full, single)" % name,
+                  "%.4f, %.4f" % (meta["noise_full"], meta["noise_single"]), "< %.3f" % NOISE)
+    rtetest.check(e_single <= b_single, "%s: single scattering against Mitsuba (max_depth 2), relative L2" % name,
+                  "%.4f" % e_single, "%.3f" % b_single)
+    rtetest.check(e_full <= b_full, "%s: full image against Mitsuba (volpath), relative L2 (the issue's target %.2f: %s)" % (
+        name, TARGET, "met" if e_full <= TARGET else "not met"), "%.4f" % e_full, "%.3f" % b_full)
+    np.savez_compressed(os.path.join(args.work, "mitsuba_images_%s_backend%d.npz" % (name, args.backend)), single=single, full=full,
+                        mitsuba_single=ref["single"], mitsuba_full=ref["full"])
+    results[name] = {"single": e_single, "full": e_full, "power_ratio": power_ratio,
+                     "multiple_ratio": multiple_ratio,
+                     "mitsuba_noise_full": meta["noise_full"], "mitsuba_noise_single": meta["noise_single"]}
+    for p in (fcc, init, src):
+        Delete(p)
+
+print("backends: %s" % "; ".join(sorted(backends)))
+rtetest.check(args.backend != 2 or all("OpenCL" in b for b in backends), "every stage ran on the backend asked for",
+              "; ".join(sorted(backends)), "OpenCL" if args.backend == 2 else "any")
+with open(os.path.join(args.work, args.json), "w") as f:
+    json.dump(results, f, indent=1)
+rtetest.finish()
