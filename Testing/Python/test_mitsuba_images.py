@@ -78,7 +78,6 @@ def render(solution, ref, include_media):
 
 
 def relative_l2(image, reference):
-    reference = reference.astype(float)
     return float(np.sqrt(np.sum((image - reference) ** 2) / np.sum(reference ** 2)))
 
 
@@ -98,16 +97,17 @@ for name in args.scenes.split(","):
     full = render(fcc, ref, 1)
     solution = servermanager.Fetch(fcc).GetFieldData()
     backends.update(solution.GetAbstractArray(k).GetValue(0) for k in ("InitialApproximationBackend", "FCCIterationBackend"))
-    e_single = relative_l2(single, ref["single"])
-    e_full = relative_l2(full, ref["full"])
-    power_ratio = float(full.sum() / ref["full"].astype(float).sum())
+    m_single, m_full = ref["single"].astype(float), ref["full"].astype(float)  # Mitsuba's
+    e_single = relative_l2(single, m_single)
+    e_full = relative_l2(full, m_full)
+    power_ratio = float(full.sum() / m_full.sum())
     # the multiply scattered part: the full image less single scattering, on both sides
-    multiple_ratio = float((full.sum() - single.sum()) / (ref["full"].astype(float).sum() - ref["single"].astype(float).sum()))
+    multiple_ratio = float((full.sum() - single.sum()) / (m_full.sum() - m_single.sum()))
     b_single, b_full = BOUNDS[name]
     print("%s: Mitsuba %s spp (noise %.4f full, %.4f single); image power, ours / Mitsuba: %.4f (single "
           "scattering %.4f, the multiply scattered part %.4f)" % (
               name, meta["spp"], meta["noise_full"], meta["noise_single"], power_ratio,
-              float(single.sum() / ref["single"].astype(float).sum()), multiple_ratio))
+              float(single.sum() / m_single.sum()), multiple_ratio))
     rtetest.check(meta["noise_full"] < NOISE and meta["noise_single"] < NOISE,
                   "%s: the references' own noise (relative L2 of the mean; full, single)" % name,
                   "%.4f, %.4f" % (meta["noise_full"], meta["noise_single"]), "< %.3f" % NOISE)
@@ -115,8 +115,8 @@ for name in args.scenes.split(","):
                   "%.4f" % e_single, "%.3f" % b_single)
     rtetest.check(e_full <= b_full, "%s: full image against Mitsuba (volpath), relative L2 (the issue's target %.2f: %s)" % (
         name, TARGET, "met" if e_full <= TARGET else "not met"), "%.4f" % e_full, "%.3f" % b_full)
-    np.savez_compressed(os.path.join(args.work, "mitsuba_images_%s_backend%d.npz" % (name, args.backend)), single=single, full=full,
-                        mitsuba_single=ref["single"], mitsuba_full=ref["full"])
+    np.savez_compressed(os.path.join(args.work, "mitsuba_images_%s_backend%d.npz" % (name, args.backend)),
+                        single=single, full=full, mitsuba_single=m_single, mitsuba_full=m_full)
     results[name] = {"single": e_single, "full": e_full, "power_ratio": power_ratio,
                      "multiple_ratio": multiple_ratio,
                      "mitsuba_noise_full": meta["noise_full"], "mitsuba_noise_single": meta["noise_single"]}
