@@ -12,8 +12,9 @@ if ! bash "$ROOT/scripts/fetch_brain.sh"; then
 fi
 OUTDIR="$WORK/brain"
 rm -rf "$OUTDIR"
-"$XVFB" -a "$PVBATCH" "$ROOT/Examples/brain.py" --plugin "$PLUGIN" --out "$OUTDIR" --spacing 4 \
-  --iterations 80 || { echo "FAIL: brain.py exited with $?"; exit 1; }
+# under xvfb_retry.sh: run again when the X server, not the example, failed
+bash "$ROOT/Testing/Python/xvfb_retry.sh" "$XVFB" "$PVBATCH" "$ROOT/Examples/brain.py" --plugin "$PLUGIN" \
+  --out "$OUTDIR" --spacing 4 --iterations 80 || { echo "FAIL: brain.py exited with $?"; exit 1; }
 for f in brain.png brain.vti; do
   if [ ! -s "$OUTDIR/$f" ]; then
     echo "FAIL: $OUTDIR/$f missing or empty"

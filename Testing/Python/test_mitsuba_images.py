@@ -32,7 +32,7 @@ TARGET = 0.03  # the issue's target for the full image
 NOISE = 0.025  # the references' own noise must stay below this (relative L2 of the mean)
 # scene: (single-scattering bound, full-image bound), about 1.2x the errors measured on
 # 2026-12-18 (VM, CPU backend; docs/accuracy/mitsuba_images.json)
-BOUNDS = {"sphere_g0": (0.040, 0.11), "sphere_g06": (0.040, 0.09), "cube_g0": (0.020, 0.075),
+BOUNDS = {"sphere_g0": (0.025, 0.10), "sphere_g06": (0.025, 0.09), "cube_g0": (0.020, 0.075),
           "cloud": (0.015, 0.11)}
 
 

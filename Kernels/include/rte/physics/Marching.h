@@ -99,7 +99,7 @@ RTE_FN int rteAxisCellMode(float x, float s, int n, int hold, float* frac)
  * values held (hold != 0) or continued linearly (hold == 0) beyond the outer points. The z axis
  * is sampled in storage coordinates: pass z relative to storage layer 0. */
 RTE_FN float rteSampleTrilinearMode(const RTE_GLOBAL float* field, int stride, int c, RteVolume vol,
-                                    RteVec3 x, int hold)
+                                    RteVec3 x, int hold, float* range)
 {
   float fx, fy, fz;
   int i = rteAxisCellMode(x.x, vol.sx, vol.nx, hold, &fx);
@@ -110,21 +110,39 @@ RTE_FN float rteSampleTrilinearMode(const RTE_GLOBAL float* field, int stride, i
   RteIndex dk = vol.nz > 1 ? (RteIndex)vol.nx * vol.ny : 0;
   RteIndex p = ((RteIndex)k * vol.ny + j) * vol.nx + i;
   const RTE_GLOBAL float* f = field + c;
-  float c00 = f[p * stride] + fx * (f[(p + di) * stride] - f[p * stride]);
-  float c10 = f[(p + dj) * stride] + fx * (f[(p + dj + di) * stride] - f[(p + dj) * stride]);
-  float c01 = f[(p + dk) * stride] + fx * (f[(p + dk + di) * stride] - f[(p + dk) * stride]);
-  float c11 = f[(p + dk + dj) * stride] +
-    fx * (f[(p + dk + dj + di) * stride] - f[(p + dk + dj) * stride]);
+  const float a0 = f[p * stride], a1 = f[(p + di) * stride];
+  const float a2 = f[(p + dj) * stride], a3 = f[(p + dj + di) * stride];
+  const float a4 = f[(p + dk) * stride], a5 = f[(p + dk + di) * stride];
+  const float a6 = f[(p + dk + dj) * stride], a7 = f[(p + dk + dj + di) * stride];
+  float c00 = a0 + fx * (a1 - a0);
+  float c10 = a2 + fx * (a3 - a2);
+  float c01 = a4 + fx * (a5 - a4);
+  float c11 = a6 + fx * (a7 - a6);
   float c0 = c00 + fy * (c10 - c00);
   float c1 = c01 + fy * (c11 - c01);
-  return c0 + fz * (c1 - c0);
+  float v = c0 + fz * (c1 - c0);
+  if (range)
+  {
+    /* the smallest and largest of the 8 points (comparisons: fminf is a library call on the CPU) */
+    float lo = a0, hi = a0;
+    lo = a1 < lo ? a1 : lo; hi = a1 > hi ? a1 : hi;
+    lo = a2 < lo ? a2 : lo; hi = a2 > hi ? a2 : hi;
+    lo = a3 < lo ? a3 : lo; hi = a3 > hi ? a3 : hi;
+    lo = a4 < lo ? a4 : lo; hi = a4 > hi ? a4 : hi;
+    lo = a5 < lo ? a5 : lo; hi = a5 > hi ? a5 : hi;
+    lo = a6 < lo ? a6 : lo; hi = a6 > hi ? a6 : hi;
+    lo = a7 < lo ? a7 : lo; hi = a7 > hi ? a7 : hi;
+    range[0] = lo;
+    range[1] = hi;
+  }
+  return v;
 }
 
 /* Trilinear sample, the outer values held beyond the outer points (the medium's properties). */
 RTE_FN float rteSampleTrilinear(const RTE_GLOBAL float* field, int stride, int c, RteVolume vol,
                                 RteVec3 x)
 {
-  return rteSampleTrilinearMode(field, stride, c, vol, x, 1);
+  return rteSampleTrilinearMode(field, stride, c, vol, x, 1, 0);
 }
 
 /* Trilinear sample continued linearly beyond the outer points. For a field that varies linearly
@@ -134,7 +152,15 @@ RTE_FN float rteSampleTrilinear(const RTE_GLOBAL float* field, int stride, int c
 RTE_FN float rteSampleTrilinearExtrapolated(const RTE_GLOBAL float* field, int stride, int c,
                                             RteVolume vol, RteVec3 x)
 {
-  return rteSampleTrilinearMode(field, stride, c, vol, x, 0);
+  return rteSampleTrilinearMode(field, stride, c, vol, x, 0, 0);
+}
+
+/* 1 when the cell of the 8 lattice points around a sample holds a medium boundary: some of them
+ * have field <= 0, the largest above `thick` (range: their smallest and largest,
+ * rteSampleTrilinearMode). */
+RTE_FN int rteRangeHasBoundary(const float* range, float thick)
+{
+  return range[0] <= 0.0f && range[1] > thick;
 }
 
 /* Ray march from `from` to `to` (paper eq. 6): optical depth tau = int sigma_t ds and the

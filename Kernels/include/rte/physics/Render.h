@@ -92,6 +92,78 @@ typedef struct
   int uniformAnisotropy;/* 1: anisotropy[0] holds the value for every point                  */
 } RteRenderParams;
 
+/* The lattice's optical depth of light l at y (storage coordinates), continued linearly into
+ * the half spacing beyond the outer points: the optical depth from a light outside a face falls
+ * to 0 at the face (rteSampleTrilinearExtrapolated). */
+RTE_FN float rteLatticeOpticalDepth(RteRenderParams rp, const RTE_GLOBAL float* opticalDepth, int l,
+                                    RteVec3 y)
+{
+  const int margin = y.x < 0.0f || y.y < 0.0f || y.z < 0.0f ||
+    y.x > (float)(rp.vol.nx - 1) * rp.vol.sx || y.y > (float)(rp.vol.ny - 1) * rp.vol.sy ||
+    y.z > (float)(rp.vol.nz - 1) * rp.vol.sz;
+  return margin ? RTE_FMAX(rteSampleTrilinearExtrapolated(opticalDepth, rp.numLights, l, rp.vol, y), 0.0f)
+                : rteSampleTrilinear(opticalDepth, rp.numLights, l, rp.vol, y);
+}
+
+/* How far (lattice spacings) a sample in a cell with a medium boundary marches towards a light,
+ * and from which optical thickness of a spacing on a boundary counts (below it the kink's
+ * error, at most half of it, is small: rteOpticalDepthAcrossBoundary). */
+#define RTE_RENDER_BOUNDARY_REACH 3.0f
+#define RTE_RENDER_BOUNDARY_THICK 0.25f
+
+/* Optical depth from light l to the sample x (solver coordinates; xs the same in storage
+ * coordinates). Where the cell around x holds a medium boundary, the lattice's optical depth
+ * has a kink in it (0 in front of a lit surface, growing behind it) that the trilinear
+ * interpolation overestimates, by up to sigma_t h / 2 (against Mitsuba: a sphere lit from
+ * outside rendered 2.6 % too dark in single scattering at sigma_t h = 0.5, 16 % at 2). There the
+ * sample marches exactly (midpoint rule through the trilinear sigma_t) towards the light until
+ * it reaches a cell with no boundary in it (or leaves the volume, or has gone
+ * RTE_RENDER_BOUNDARY_REACH spacings) and takes the lattice's value there. Only boundaries of a
+ * medium with sigma_t h above RTE_RENDER_BOUNDARY_THICK count. Along z it goes at
+ * most half a spacing, so it stays inside the layers a slab stores (one ghost layer): the image
+ * is the same on any number of slabs. */
+RTE_FN float rteOpticalDepthAcrossBoundary(RteRenderParams rp, const RTE_GLOBAL float* sigmaT,
+                                           const RTE_GLOBAL float* opticalDepth, int l,
+                                           RteLight light, RteVec3 x, RteVec3 xs)
+{
+  float spacing = RTE_FMAX(rp.vol.sx, RTE_FMAX(rp.vol.sy, rp.vol.sz));
+  float thick = RTE_RENDER_BOUNDARY_THICK / spacing;
+  RteVec3 d = rteSub(rteVec3(light.x, light.y, light.z), x);
+  float dist = rteLength(d);
+  if (!(dist > 0.0f))
+  {
+    return rteLatticeOpticalDepth(rp, opticalDepth, l, xs);
+  }
+  RteVec3 u = rteVec3(d.x / dist, d.y / dist, d.z / dist);
+  float reach = RTE_FMIN(RTE_RENDER_BOUNDARY_REACH * spacing, dist);
+  if (RTE_FABS(u.z) * reach > 0.5f * rp.vol.sz)
+  {
+    reach = 0.5f * rp.vol.sz / RTE_FABS(u.z);
+  }
+  /* where the march leaves the domain box, nothing lies between it and the light */
+  float b0, b1;
+  const int leaves = rteSlabTest(x, u, rp.globalLo, rp.globalHi, reach, &b0, &b1) && b1 < reach;
+  const float end = leaves ? b1 : reach;
+  float t = 0.0f, sum = 0.0f;
+  while (t < end)
+  {
+    float dt = RTE_FMIN(rp.step, end - t);
+    sum += dt * rteSampleTrilinear(sigmaT, 1, 0, rp.vol, rteAddScaled(xs, u, t + 0.5f * dt));
+    t += dt;
+    if (leaves && t >= end)
+    {
+      return sum;
+    }
+    float range[2];
+    rteSampleTrilinearMode(sigmaT, 1, 0, rp.vol, rteAddScaled(xs, u, t), 1, range);
+    if (!rteRangeHasBoundary(range, thick))
+    {
+      break;
+    }
+  }
+  return sum + rteLatticeOpticalDepth(rp, opticalDepth, l, rteAddScaled(xs, u, t));
+}
+
 /* March one eye ray front to back. Fields are per stored point: sigmaT, albedo, anisotropy
  * (one value if uniform), opticalDepth (numLights interleaved), mediaView (the media radiance
  * scattered towards the eye, rteMediaInScatterTowards). Writes premultiplied radiance and
@@ -138,6 +210,8 @@ RTE_FN void rteRenderRay(RteVec3 origin, RteVec3 dir, RteRenderParams rp,
     return;
   }
   RteVec3 towardsEye = rteVec3(-dir.x, -dir.y, -dir.z);
+  const float boundaryThick =
+    RTE_RENDER_BOUNDARY_THICK / RTE_FMAX(rp.vol.sx, RTE_FMAX(rp.vol.sy, rp.vol.sz));
   float T = 1.0f;
   float L = 0.0f;
   for (int s = sBegin; s < sEnd; ++s)
@@ -149,24 +223,20 @@ RTE_FN void rteRenderRay(RteVec3 origin, RteVec3 dir, RteRenderParams rp,
       continue;
     }
     RteVec3 xs = rteVec3(x.x, x.y, x.z - rp.zOffset);
-    float st = rteSampleTrilinear(sigmaT, 1, 0, rp.vol, xs);
+    float range[2]; /* sigma_t's smallest and largest around x: a medium boundary? */
+    float st = rteSampleTrilinearMode(sigmaT, 1, 0, rp.vol, xs, 1, range);
     if (!(st > 0.0f))
     {
       continue;
     }
+    const int boundary = rteRangeHasBoundary(range, boundaryThick);
     float a = rteSampleTrilinear(albedo, 1, 0, rp.vol, xs);
     float g = rp.uniformAnisotropy ? anisotropy[0] : rteSampleTrilinear(anisotropy, 1, 0, rp.vol, xs);
     float sIn = rteSampleTrilinear(mediaView, 1, 0, rp.vol, xs);
-    const int margin = xs.x < 0.0f || xs.y < 0.0f || xs.z < 0.0f ||
-      xs.x > (float)(rp.vol.nx - 1) * rp.vol.sx || xs.y > (float)(rp.vol.ny - 1) * rp.vol.sy ||
-      xs.z > (float)(rp.vol.nz - 1) * rp.vol.sz;
     for (int l = 0; l < rp.numLights; ++l)
     {
-      /* in the half spacing beyond the outer points, linear: the optical depth from a light
-       * outside a face falls to 0 at the face (rteSampleTrilinearExtrapolated) */
-      float tau = margin
-        ? RTE_FMAX(rteSampleTrilinearExtrapolated(opticalDepth, rp.numLights, l, rp.vol, xs), 0.0f)
-        : rteSampleTrilinear(opticalDepth, rp.numLights, l, rp.vol, xs);
+      float tau = boundary ? rteOpticalDepthAcrossBoundary(rp, sigmaT, opticalDepth, l, lights[l], x, xs)
+                           : rteLatticeOpticalDepth(rp, opticalDepth, l, xs);
       sIn += rteDirectInScatterTowards(x, towardsEye, g, lights[l], tau, rp.ballRadius);
     }
     float stepOpacity = rteOpacity(st, h);
