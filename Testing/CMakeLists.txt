@@ -180,9 +180,11 @@ set_tests_properties(Distributed.Representation PROPERTIES TIMEOUT 900
 #   Plugin.GUI: the real paraview client (not pvbatch) under Xvfb runs gui_test.py
 #     (--script ... --exit), which loads the plugin, runs the three filters on a 48 x 48 x 24
 #     cloud, shows the image in the GUI's render view and compares a 320 x 240 screenshot with
-#     Data/Baseline/gui.png; it also presses ParaView's abort button (through the plugin's
-#     test hook, as a click) 1 s into a long FCCIteration and checks that the stage stops and
-#     runs again. paraview exits 0 after an exception in a --script, so gui_run.sh
+#     Data/Baseline/gui.png; shows a pipeline made by the GUI's defaults only as RTE Volume at
+#     three cameras (each frame against RTE Volume Render's image, the first against
+#     Data/Baseline/gui_representation.png); it also presses ParaView's abort button (through
+#     the plugin's test hook, as a click) 1 s into each long stage and checks that the stage
+#     stops and runs again. paraview exits 0 after an exception in a --script, so gui_run.sh
 #     decides from the status file the script writes (PASS/FAIL and the measured difference).
 #     RTE_UPDATE_BASELINE=1 in ctest's environment writes a missing baseline.
 #   Plugin.Install: cmake --install of this build into a temporary prefix under the work

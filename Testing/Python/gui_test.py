@@ -1,7 +1,9 @@
 """GUI test: the `paraview` client (not pvbatch) loads the plugin, runs the three filters on a
 generated scene, shows the rendered image in its render view and saves a screenshot, which is
-compared with Testing/Data/Baseline/gui.png; then presses ParaView's abort button during each long
-stage (check_abort_button).
+compared with Testing/Data/Baseline/gui.png; shows a pipeline made by the GUI's defaults only as
+RTE Volume in a render view at three cameras, each frame against RTE Volume Render's image at that
+camera and the first against Testing/Data/Baseline/gui_representation.png (check_representation);
+then presses ParaView's abort button during each long stage (check_abort_button).
 
 Run it through Testing/Python/gui_run.sh (ctest: Plugin.GUI), which starts
 
@@ -161,7 +163,7 @@ def run(ns, status):
     sdiff = np.abs(shot_rgb - color).mean() if shot_rgb.shape == color.shape else float("inf")
     check(sdiff < 3.0, "screenshot shows the rendered image (mean abs difference)", "%.3f" % sdiff, "3.0")
 
-    check_representation(ns, fcc)
+    check_representation(ns)
     check_abort_button(ns)
 
     if not os.path.exists(baseline):
@@ -185,16 +187,26 @@ def run(ns, status):
           "(grey levels)" % os.path.basename(baseline), "%.3f" % diff, "%.1f" % MAX_MEAN_DIFF)
 
 
-def check_representation(ns, fcc):
-    """The RTE Volume representation in a render view of the GUI: picked for FCCIteration's
-    output, the frame at the view's camera and after two rotations equals RTE Volume Render's
-    image at that camera (max abs difference <= 1 grey level)."""
+def check_representation(ns):
+    """The RTE Volume representation in a render view of the GUI, on a pipeline made with the
+    GUI's defaults only (RTE Scene at a test-sized 48 x 48 x 24, then each filter with no property
+    set: the named arrays and the scene's suggested light come from the data): picked for
+    FCCIteration's output, the frame at the view's camera and after two rotations equals RTE
+    Volume Render's image at that camera with its defaults (max abs difference <= 1 grey level),
+    and the first frame equals the committed baseline (Testing/Data/Baseline/gui_representation.png,
+    mean abs difference <= MAX_MEAN_DIFF grey levels)."""
     import numpy as np
     from paraview import servermanager
     from paraview.simple import CreateView, Show, Render, SaveScreenshot, Delete, AssignViewToLayout
     from vtkmodules.util.numpy_support import vtk_to_numpy
     work = os.environ.get("RTE_WORK", ".")
     w, h = RESOLUTION
+    scene = ns["RTEScene"](Dimensions=[48, 48, 24])
+    scene.UpdatePipeline()  # what Apply does: the next filter's defaults come from this output
+    init = ns["RTEInitialApproximation"](Input=scene)
+    init.UpdatePipeline()
+    fcc = ns["RTEFCCIteration"](Input=init)
+    fcc.UpdatePipeline()
     view = CreateView("RenderView")
     try:
         AssignViewToLayout(view)
@@ -209,7 +221,6 @@ def check_representation(ns, fcc):
         pass
     display = Show(fcc, view)
     display.SetRepresentationType("RTE Volume")
-    display.RTEExposure = 800.0
     view.ResetCamera()
     Render(view)
     cam = view.GetActiveCamera()
@@ -224,7 +235,7 @@ def check_representation(ns, fcc):
         r = ns["RTEVolumeRender"](Input=fcc, CameraMode="Custom", CameraPosition=list(cam.GetPosition()),
                                   CameraFocalPoint=list(cam.GetFocalPoint()),
                                   CameraViewUp=list(cam.GetViewUp()), CameraViewAngle=cam.GetViewAngle(),
-                                  ImageResolution=[w, h], Exposure=800.0)
+                                  ImageResolution=[w, h])
         r.UpdatePipeline()
         img = servermanager.Fetch(r)
         color = vtk_to_numpy(img.GetPointData().GetArray("Color")).reshape(h, w, 3).astype(np.int32)
@@ -234,8 +245,37 @@ def check_representation(ns, fcc):
         check(diff <= 1 and lit > 0.05, "RTE Volume representation in the GUI, camera %d (azimuth %g, "
               "elevation %g): frame against RTE Volume Render at that camera (max abs difference; "
               "lit fraction %.2f)" % (step, azimuth, elevation, lit), diff, 1)
+        if step == 0:
+            compare_baseline(path, os.path.join(os.path.dirname(os.environ["RTE_BASELINE"]),
+                                                "gui_representation.png"),
+                             "RTE Volume representation, camera 0")
     Delete(display)
     Delete(view)
+    for proxy in (fcc, init, scene):
+        Delete(proxy)
+
+
+def compare_baseline(shot, baseline, what):
+    """shot against a committed baseline PNG: mean absolute difference per channel at most
+    MAX_MEAN_DIFF grey levels. A missing baseline fails, or is written from this run when
+    RTE_UPDATE_BASELINE=1 and every other check so far passed (review it before committing)."""
+    import numpy as np
+    import shutil
+    if not os.path.exists(baseline):
+        if os.environ.get("RTE_UPDATE_BASELINE") == "1" and all(c for c, _ in CHECKS):
+            shutil.copyfile(shot, baseline)
+            print("wrote baseline %s (review it before committing)" % baseline)
+            return
+        check(False, "%s: baseline exists" % what, "missing: %s" % baseline,
+              "present (RTE_UPDATE_BASELINE=1 writes it when the other checks pass)")
+        return
+    a, b = read_png_rgb(shot), read_png_rgb(baseline)
+    if a.shape != b.shape:
+        check(False, "%s: baseline size" % what, b.shape[1::-1], a.shape[1::-1])
+        return
+    diff = float(np.abs(a - b).mean())
+    check(diff <= MAX_MEAN_DIFF, "%s against the baseline %s: mean absolute difference per channel "
+          "(grey levels)" % (what, os.path.basename(baseline)), "%.3f" % diff, "%.1f" % MAX_MEAN_DIFF)
 
 
 PRESS_AFTER = 1.0    # seconds into FCCIteration when the test hook presses the abort button
