@@ -248,6 +248,19 @@ bool vtkRTEInitialApproximation::BuildScene(vtkImageData* input, vtkInformationV
         "' is a " + other->GetClassName() + ": it must be a numeric array";
       return false;
     }
+    if (SelectsByName(this, 0))
+    {
+      // a name the input does not have; in pvbatch often ParaView 5.11's doing: a filter made
+      // with Input=... takes its array defaults from the active source (ParaView's own Contour
+      // does the same)
+      message = std::string("ExtinctionArray selects '") +
+        this->GetInputArrayInformation(0)->Get(vtkDataObject::FIELD_NAME()) +
+        "', which the input does not have. The input has " + rtevtk::DescribeArrays(input) +
+        ". (In pvbatch, ParaView 5.11 takes a new filter's array defaults from the active source "
+        "when the input is given as Input=...: pass it positionally, "
+        "RTEInitialApproximation(scene), or set ExtinctionArray.)";
+      return false;
+    }
     message = "No extinction array: select one with ExtinctionArray (a point or cell array of "
               "sigma_t in 1/world unit). The input has " + rtevtk::DescribeArrays(input);
     return false;
@@ -532,6 +545,13 @@ struct vtkRTEInitialApproximation::Run
       march = rte::BuildMarchField(this->Problem);
     }
     this->Options.rayMarchStep = F->Accuracy == 0 ? F->RayMarchStep : this->Preset.rayMarchStep;
+    if (F->OpticalDepthMethod < 0 || F->OpticalDepthMethod > 2)
+    {
+      this->Message = "OpticalDepthMethod is " + std::to_string(F->OpticalDepthMethod) +
+        ": it must be 0 (Auto), 1 (Exact) or 2 (Propagated)";
+      ok = false;
+    }
+    this->Options.opticalDepth = static_cast<rte::OpticalDepthMethod>(F->OpticalDepthMethod);
     this->Options.diffusionGuess = F->DiffusionGuess && this->Effects.diffusionGuess;
     this->Options.guess = static_cast<rte::MediaGuess>(F->MediaGuess);
     this->Options.bootstrap = F->Bootstrap && this->Effects.iterate;
@@ -614,6 +634,7 @@ struct vtkRTEInitialApproximation::Run
     rtevtk::SetFieldValue(fd, "AccuracyMaxIterations", this->Preset.maxIterations);
     rtevtk::SetFieldValue(fd, "GridRefinement", this->Refinement);
     rtevtk::SetFieldValue(fd, "RayMarchStep", this->Options.rayMarchStep);
+    rtevtk::SetFieldString(fd, "OpticalDepthMethod", rte::OpticalDepthMethodName(result.opticalDepthUsed));
     rtevtk::SetFieldString(fd, "MediaGuess", effects.iterate && this->Options.diffusionGuess
                              ? rte::MediaGuessName(result.guessUsed) : "None");
     rtevtk::SetFieldValue(fd, "Bootstrapped", result.bootstrapped ? 1 : 0);
@@ -698,6 +719,8 @@ int vtkRTEInitialApproximation::RequestData(
   }
   if (!run.Result.guessNote.empty() && run.Slab.parallel.rank == 0)
     vtkWarningMacro(<< "MediaGuess Diffusion: " << run.Result.guessNote);
+  if (!run.Result.opticalDepthNote.empty() && run.Slab.parallel.rank == 0)
+    vtkWarningMacro(<< run.Result.opticalDepthNote);
   run.WriteArrays();
   run.WriteFieldData();
   run.PrintReport();
@@ -716,7 +739,8 @@ void vtkRTEInitialApproximation::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "LightPosition: " << this->LightPosition[0] << " " << this->LightPosition[1]
      << " " << this->LightPosition[2] << " LightPower: " << this->LightPower << "\n";
   os << indent << "AdditionalLights: " << this->GetNumberOfAdditionalLights() << "\n";
-  os << indent << "RayMarchStep: " << this->RayMarchStep << "\n";
+  os << indent << "RayMarchStep: " << this->RayMarchStep << " OpticalDepthMethod: "
+     << this->OpticalDepthMethod << "\n";
   os << indent << "DiffusionGuess: " << this->DiffusionGuess << "\n";
   os << indent << "MediaGuess: " << this->MediaGuess << " Bootstrap: " << this->Bootstrap << "\n";
   os << indent << "Backend: " << this->Backend << "\n";

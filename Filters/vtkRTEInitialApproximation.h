@@ -90,6 +90,17 @@ public:
   ///@}
 
   ///@{
+  /// How the optical depth from each light to each point is found (rte::OpticalDepthMethod):
+  /// 0 Auto (default: Propagated on the CPU backend when the ray-march step is at least one grid
+  /// step, as the Draft preset's is; otherwise Exact), 1 Exact (a ray march from the light to
+  /// every point, O(N^(4/3))), 2 Propagated (outward from the light, a short march per point from
+  /// the points nearer the light, O(N); CPU backend only, its error against Exact in
+  /// docs/Accuracy.md). Other values are an error.
+  vtkSetMacro(OpticalDepthMethod, int);
+  vtkGetMacro(OpticalDepthMethod, int);
+  ///@}
+
+  ///@{
   /// How the media term is guessed (rte::MediaGuess): 0 Analytic (the paper's eqs. 8-9,
   /// infinite-medium diffusion with the local properties), 1 Diffusion (default: a numerical
   /// diffusion solve on the grid from the exact collided source, rte/Diffusion.h; distributed
@@ -162,6 +173,7 @@ protected:
   std::vector<double> AdditionalLights;
   int AdditionalLightsValueCount = -1;
   double RayMarchStep = 0.5;
+  int OpticalDepthMethod = 0;
   bool DiffusionGuess = true;
   int MediaGuess = 1;
   bool Bootstrap = false;

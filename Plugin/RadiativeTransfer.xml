@@ -205,6 +205,14 @@
         <DoubleRangeDomain name="range" min="0.01" max="4" />
         <Documentation>Step of the direct-term ray marching, in units of the smallest grid spacing (at least 0.001). Smaller is more accurate in strongly varying media and slower.</Documentation>
       </DoubleVectorProperty>
+      <IntVectorProperty name="OpticalDepthMethod" command="SetOpticalDepthMethod" number_of_elements="1" default_values="0" panel_visibility="advanced">
+        <EnumerationDomain name="enum">
+          <Entry value="0" text="Auto" />
+          <Entry value="1" text="Exact" />
+          <Entry value="2" text="Propagated" />
+        </EnumerationDomain>
+        <Documentation>How the optical depth from each light to each point is found. Exact: a ray march from the light to every point (its cost grows as N^(4/3) for N points). Propagated: outward from the light, each point marches only 5 cell diagonals back towards it and interpolates the points there, nearer the light (short characteristics; cost grows as N; CPU backend only, the GPU backends march exactly and warn). Against Exact on the Cloud its error is 0.8 % in the direct fluence and 2.3 % in the source (relative L2; up to 0.8 in the optical depth on shadow edges), none in a homogeneous medium; at 256 x 256 x 128 the stage runs several times faster (docs/Accuracy.md, BENCHMARKS.md). Auto: Propagated on the CPU backend when the ray-march step is at least one grid step (the Draft preset's), otherwise Exact. The field data OpticalDepthMethod says which ran.</Documentation>
+      </IntVectorProperty>
       <IntVectorProperty name="Accuracy" command="SetAccuracy" number_of_elements="1" default_values="0">
         <EnumerationDomain name="enum">
           <Entry value="0" text="Custom" />

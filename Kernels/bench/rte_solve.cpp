@@ -5,6 +5,7 @@
 //             [--backend CPU|OpenCL|CUDA] [--iterations N] [--tolerance T]
 //             [--out fluence.f32] [--json result.json]
 //             [--guess analytic|diffusion] [--bootstrap] [--refine F]
+//             [--optical-depth auto|exact|propagated] [--march-step S]
 // --slabs N [--halo-period K] runs N slabs in threads exchanging every K iterations (rte::RunSlabs,
 // the distributed algorithm; the direct term and its bookkeeping are one rank's).
 // --refine F solves on the grid refined F times per axis (rte::ResampleScene: the same box,
@@ -54,6 +55,8 @@ int main(int argc, char** argv)
   bool bootstrap = false;
   int refine = 1, slabs = 1, haloPeriod = 1;
   rte::MediaGuess guess = rte::MediaGuess::Diffusion;
+  rte::OpticalDepthMethod opticalDepth = rte::OpticalDepthMethod::Auto;
+  double marchStep = 0.5;
   std::string medium, out, json, backendName = "CPU";
   for (int i = 1; i < argc; ++i)
   {
@@ -112,6 +115,20 @@ int main(int argc, char** argv)
     }
     else if (a == "--tolerance")
       need(1), tolerance = std::atof(argv[++i]);
+    else if (a == "--march-step")
+      need(1), marchStep = std::atof(argv[++i]);
+    else if (a == "--optical-depth")
+    {
+      need(1);
+      const std::string oname = argv[++i];
+      if (oname != "auto" && oname != "exact" && oname != "propagated")
+      {
+        std::fprintf(stderr, "--optical-depth is '%s': it must be auto, exact or propagated\n", oname.c_str());
+        return 2;
+      }
+      opticalDepth = oname == "auto" ? rte::OpticalDepthMethod::Auto
+        : (oname == "exact" ? rte::OpticalDepthMethod::Exact : rte::OpticalDepthMethod::Propagated);
+    }
     else if (a == "--acceleration")
     {
       need(1);
@@ -176,6 +193,8 @@ int main(int argc, char** argv)
   po.iteration.acceleration = acceleration;
   po.initial.bootstrap = bootstrap;
   po.initial.guess = guess;
+  po.initial.opticalDepth = opticalDepth;
+  po.initial.rayMarchStep = marchStep;
   if (slabs < 1 || haloPeriod < 1)
   {
     std::fprintf(stderr, "--slabs %d and --halo-period %d must both be >= 1\n", slabs, haloPeriod);
@@ -265,7 +284,8 @@ int main(int argc, char** argv)
       << ", \"direct_scattered\": " << b.directScattered << ", \"direct_collided\": "
       << b.directCollided << ", \"media_absorbed\": " << b.mediaAbsorbed
       << ", \"media_absorbed_from_fluence\": " << b.mediaAbsorbedFromFluence
-      << ", \"media_escaped\": " << b.mediaEscaped << ", \"guess\": \""
+      << ", \"media_escaped\": " << b.mediaEscaped << ", \"optical_depth\": \""
+      << rte::OpticalDepthMethodName(r.initial.opticalDepthUsed) << "\", \"guess\": \""
       << rte::MediaGuessName(r.initial.guessUsed) << "\", \"bootstrapped\": "
       << (r.initial.bootstrapped ? "true" : "false") << ", \"diffusion_iterations\": "
       << r.initial.diffusionIterations << ", \"diffusion_seconds\": " << r.initial.diffusionSeconds

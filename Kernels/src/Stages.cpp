@@ -11,6 +11,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <new>
@@ -161,6 +163,17 @@ const char* MediaGuessName(MediaGuess guess)
   return "Unknown";
 }
 
+const char* OpticalDepthMethodName(OpticalDepthMethod method)
+{
+  switch (method)
+  {
+    case OpticalDepthMethod::Auto: return "Auto";
+    case OpticalDepthMethod::Exact: return "Exact";
+    case OpticalDepthMethod::Propagated: return "Propagated";
+  }
+  return "Unknown";
+}
+
 const char* StopReasonName(StopReason reason)
 {
   switch (reason)
@@ -206,18 +219,52 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
       << kMinMarchStep << " (1000 samples per voxel)";
     return Status::Error(ErrorCode::InvalidProperty, s.str());
   }
-  const MemoryEstimate need = EstimateMemory(
-    problem.StoredPoints(), problem.grid.PointCount(), static_cast<int>(problem.lights.size()));
+  // Auto: propagated (O(N) instead of O(N^(4/3)), at the error docs/Accuracy.md measures
+  // against the exact march: up to about 1 % in the direct fluence and 4 % in the source) where
+  // the accuracy asked for allows it, a ray-march step of at least one grid step (the Draft
+  // preset's), and on the CPU backend; otherwise the exact march.
+  InitialApproximationOptions run = options;
+  result.opticalDepthNote.clear();
+  const std::size_t wholePoints = problem.grid.PointCount();
+  if (run.opticalDepth == OpticalDepthMethod::Auto)
+  {
+    run.opticalDepth = backend.Kind() == BackendKind::CPU && run.rayMarchStep >= 1.0
+      ? OpticalDepthMethod::Propagated
+      : OpticalDepthMethod::Exact;
+  }
+  if (run.opticalDepth == OpticalDepthMethod::Propagated && backend.Kind() != BackendKind::CPU)
+  {
+    run.opticalDepth = OpticalDepthMethod::Exact;
+    result.opticalDepthNote = std::string("OpticalDepthMethod Propagated runs on the CPU backend "
+                                          "only: the ") + backend.Description() +
+      " backend marched every point exactly";
+  }
+  if (run.opticalDepth == OpticalDepthMethod::Propagated &&
+      wholePoints > static_cast<std::size_t>(std::numeric_limits<std::uint32_t>::max()))
+  {
+    run.opticalDepth = OpticalDepthMethod::Exact;
+    result.opticalDepthNote = "OpticalDepthMethod Propagated orders at most 2^32 - 1 points: the "
+                              "grid's " + std::to_string(wholePoints) + " were marched exactly";
+  }
+  MemoryEstimate need = EstimateMemory(
+    problem.StoredPoints(), wholePoints, static_cast<int>(problem.lights.size()));
+  if (run.opticalDepth == OpticalDepthMethod::Propagated)
+  {
+    // (tau, tauE) per light and the distance order, over the whole grid
+    need.initialApproximation +=
+      wholePoints * (2 * sizeof(float) * problem.lights.size() + sizeof(std::uint32_t));
+  }
   Status st = CheckMemory(backend, "InitialApproximation", need.initialApproximation);
   if (!st)
   {
     return st;
   }
-  st = backend.InitialApproximation(problem, marchField, options, result, progress);
+  st = backend.InitialApproximation(problem, marchField, run, result, progress);
   if (!st)
   {
     return st;
   }
+  result.opticalDepthUsed = run.opticalDepth;
   std::vector<double> scattered;
   ComputeCollidedSource(problem, result.opticalDepth, result.source, &scattered);
   result.scatteredPower.assign(scattered.begin(), scattered.end());

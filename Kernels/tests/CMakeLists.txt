@@ -59,3 +59,8 @@ add_executable(rte_test_out_of_memory test_out_of_memory.cpp)
 target_link_libraries(rte_test_out_of_memory PRIVATE rteKernels)
 add_test(NAME Kernels.OutOfMemory COMMAND rte_test_out_of_memory)
 set_tests_properties(Kernels.OutOfMemory PROPERTIES SKIP_RETURN_CODE 77 LABELS "kernels")
+
+add_executable(rte_test_optical_depth test_optical_depth.cpp)
+target_link_libraries(rte_test_optical_depth PRIVATE rteKernels)
+add_test(NAME Kernels.OpticalDepth COMMAND rte_test_optical_depth)
+set_tests_properties(Kernels.OpticalDepth PROPERTIES LABELS "kernels")

@@ -27,7 +27,7 @@ CASES = [
     ("arrays", "missing extinction array",
      lambda ns: _init(ns, ns["PassArrays"](Input=_scene(ns), PointDataArrays=["Albedo"]),
                       ExtinctionArray=["POINTS", "Nothing"]),
-     ["No extinction array", "point arrays: Albedo"]),
+     ["ExtinctionArray selects 'Nothing', which the input does not have", "point arrays: Albedo"]),
     ("arrays", "string array as extinction",
      lambda ns: _init(ns, ns["ProgrammableFilter"](Input=_scene(ns), Script="""
 from vtkmodules.vtkCommonCore import vtkStringArray
@@ -131,6 +131,9 @@ out.SetSpacing(1.0, -1.0, 1.0)
      lambda ns: ns["RTEFCCIteration"](Input=_init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"]),
                                       TimeLimit=-1.0),
      ["TimeLimit is -1 s", "finite and >= 0"]),
+    ("properties", "OpticalDepthMethod 7",
+     lambda ns: _init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"], OpticalDepthMethod=7),
+     ["OpticalDepthMethod is 7", "0 (Auto), 1 (Exact) or 2 (Propagated)"]),
     # ParaView's server manager cuts a repeatable property to whole tuples; the plugin's
     # vtkSIRTECountedDoubleVectorProperty passes the count so that these are refused
     ("properties", "AdditionalLights with 7 values",

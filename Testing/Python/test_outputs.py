@@ -87,4 +87,42 @@ ratio = float(np.max(rtetest.point_array(c, "TotalFluence")) / np.max(rtetest.po
 rtetest.check(types_before == types_after and set(types_after.values()) == {"float"},
               "output array types unchanged by a 1e6 brighter light", (types_before, types_after, "peak ratio %.3g" % ratio),
               "float, unchanged")
+
+# InitialApproximation's OpticalDepthMethod through the filter (the method's error itself is
+# Kernels.OpticalDepth's): the field data names what ran; Auto takes Propagated only where the
+# accuracy asked for allows it (a ray-march step of at least one grid step, the Draft preset's)
+# and on the CPU backend; Propagated on OpenCL marches exactly with a warning saying so.
+def depth_run(**kw):
+    proxy = RTEInitialApproximation(scene, ExtinctionArray=["POINTS", "Extinction"],
+                                    LightPosition=[12.0, -6.0, 8.0], LightPower=50.0, Backend="CPU", **kw)
+    (_, text) = captured(lambda: proxy.UpdatePipeline())
+    return rtetest.fetch(proxy), text
+
+exact, _ = depth_run(OpticalDepthMethod="Exact")
+propagated, _ = depth_run(OpticalDepthMethod="Propagated")
+auto_default, _ = depth_run()
+auto_step1, _ = depth_run(RayMarchStep=1.0)
+methods = tuple(rtetest.field_value(d, "OpticalDepthMethod") for d in (exact, propagated, auto_default, auto_step1))
+rtetest.check(methods == ("Exact", "Propagated", "Exact", "Propagated"),
+              "field data OpticalDepthMethod: Exact, Propagated, Auto at step 0.5, Auto at step 1", methods,
+              ("Exact", "Propagated", "Exact", "Propagated"))
+fe = rtetest.point_array(exact, "DirectFluence")
+fp = rtetest.point_array(propagated, "DirectFluence")
+direct_l2 = float(np.linalg.norm(fp - fe) / np.linalg.norm(fe))
+# measured 2026-12-18 (VM): see the print; the bound is Kernels.OpticalDepth's for the cloud
+rtetest.check(0.0 < direct_l2 <= 1.25e-2, "Propagated against Exact through the filter: DirectFluence relative L2",
+              "%.2e" % direct_l2, "(0, 1.25e-2]")
+on_opencl = RTEInitialApproximation(scene, ExtinctionArray=["POINTS", "Extinction"], LightPosition=[12.0, -6.0, 8.0],
+                                    LightPower=50.0, Backend="OpenCL", OpticalDepthMethod="Propagated")
+(_, text) = captured(lambda: on_opencl.UpdatePipeline())
+d = rtetest.fetch(on_opencl)
+if str(rtetest.field_value(d, "InitialApproximationBackend")).startswith("OpenCL"):
+    rtetest.check(rtetest.field_value(d, "OpticalDepthMethod") == "Exact" and "CPU backend only" in text,
+                  "Propagated asked on OpenCL: marched exactly, with a warning",
+                  (rtetest.field_value(d, "OpticalDepthMethod"),
+                   next((l.strip()[:160] for l in text.splitlines() if "CPU backend only" in l), "(no warning)")),
+                  ("Exact", "warning naming the CPU backend"))
+else:
+    print("skip: OpenCL is not available here (Propagated on a GPU backend not checked)")
+
 rtetest.finish()

@@ -38,9 +38,21 @@ enum class MediaGuess
 };
 const char* MediaGuessName(MediaGuess guess);
 
+// How InitialApproximation gets the optical depth from each light to each point.
+enum class OpticalDepthMethod
+{
+  Auto = 0,      // Propagated on the CPU backend when rayMarchStep >= 1 (the Draft preset),
+                 // else Exact (RunInitialApproximation)
+  Exact = 1,     // a ray march from the light to every point: O(N^(4/3)) for N points
+  Propagated = 2 // outward from the light, one short march per point from the points nearer the
+                 // light (rtePropagateOpticalDepth): O(N); the CPU backend only
+};
+const char* OpticalDepthMethodName(OpticalDepthMethod method);
+
 struct InitialApproximationOptions
 {
   double rayMarchStep = 0.5; // ray-march step, in units of the smallest spacing
+  OpticalDepthMethod opticalDepth = OpticalDepthMethod::Auto;
   bool diffusionGuess = true; // false: start the media term from zero
   MediaGuess guess = MediaGuess::Diffusion;
   // Bootstrap the FCC iteration from the diffusion solve (rte/Diffusion.h): the source carries
@@ -58,6 +70,8 @@ struct InitialApproximationResult
   RadianceField source;             // Q
   RadianceField mediaRadiance;      // the guess of L_m
   MediaGuess guessUsed = MediaGuess::Analytic;
+  OpticalDepthMethod opticalDepthUsed = OpticalDepthMethod::Exact;
+  std::string opticalDepthNote;     // why Propagated was not used, when it was asked for
   bool bootstrapped = false;        // the source carries the bootstrap correction
   std::string guessNote;            // why the diffusion solve was not used, when it was asked for
   int diffusionIterations = 0;      // conjugate-gradient iterations of the diffusion solve

@@ -8,7 +8,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstring>
+#include <limits>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -610,6 +612,19 @@ public:
     }
     const RteParams prm = MakeParams(problem, true, options.diffusionGuess,
       static_cast<float>(options.rayMarchStep));
+    // Propagated: every light's (tau, tauE) over the whole grid first, in the first 80 % of the
+    // progress; then the per-point bodies read them instead of marching
+    std::vector<float> depths;
+    const bool propagated = options.opticalDepth == OpticalDepthMethod::Propagated;
+    const double bodyStart = propagated ? 0.8 : 0.0;
+    if (propagated)
+    {
+      Status st = this->PropagatedDepths(problem, marchField, prm.marchStep, depths, progress);
+      if (!st)
+      {
+        return st;
+      }
+    }
     // layers in batches so that progress is reported and abort is honoured between them
     const int batch = std::max(1, lat.nz / 20);
     for (int k0 = 0; k0 < lat.nz; k0 += batch)
@@ -623,15 +638,129 @@ public:
           {
             rteInitialApproximationAt(base + i, prm, problem.extinction.data(),
               problem.albedo.data(), problem.anisotropy.data(), marchField.data(),
+              propagated ? depths.data() : nullptr,
               problem.lights.data(), problem.phaseTable.data(), result.directFluence.data(),
               result.opticalDepth.data(), result.source.data.data(),
               result.mediaRadiance.data.data());
           }
         }
       });
-      if (progress && !progress(static_cast<double>(k1) / lat.nz))
+      if (progress && !progress(bodyStart + (1.0 - bodyStart) * static_cast<double>(k1) / lat.nz))
       {
         return Status::Error(ErrorCode::Aborted, "InitialApproximation aborted");
+      }
+    }
+    return Status::Success();
+  }
+
+  // (tau, tauE) of every light at every point of the whole grid, propagated outward from each
+  // light (rtePropagateOpticalDepth): the points in shells of distance from the light of width
+  // RTE_PROPAGATE_BACK - 1 cell diagonals, each stepping back RTE_PROPAGATE_BACK diagonals, so
+  // that a shell's points read only earlier shells' and a shell runs in parallel. Points near the light, and those whose step
+  // back leaves the lattice, march exactly (a short march). Light l's values at
+  // depths[(l * whole points + q) * 2 + {0, 1}].
+  Status PropagatedDepths(const Problem& problem, const std::vector<float>& marchField,
+                          float maxStep, std::vector<float>& depths,
+                          const ProgressFunction& progress)
+  {
+    const RteLattice lat = problem.lattice;
+    RteVolume whole;
+    whole.nx = lat.nx;
+    whole.ny = lat.ny;
+    whole.nz = lat.nzGlobal;
+    whole.sx = lat.sx;
+    whole.sy = lat.sy;
+    whole.sz = lat.sz;
+    const std::size_t layer = static_cast<std::size_t>(lat.nx) * lat.ny;
+    const std::size_t points = layer * static_cast<std::size_t>(lat.nzGlobal);
+    const int numLights = static_cast<int>(problem.lights.size());
+    const double diagonal = std::sqrt(double(lat.sx) * lat.sx + double(lat.sy) * lat.sy +
+                                      double(lat.sz) * lat.sz);
+    const double width = (RTE_PROPAGATE_BACK - 1.0) * diagonal;
+    const float spread = RTE_PROPAGATE_SPREAD;
+    // back >= diagonal + width (the 8 points around x' lie in earlier shells), with a margin
+    // for the float arithmetic of the step back
+    const float back = static_cast<float>(1.001 * (diagonal + width));
+    std::vector<std::uint32_t> order;
+    std::vector<std::size_t> start;
+    try
+    {
+      depths.assign(2 * points * static_cast<std::size_t>(numLights), 0.0f);
+      order.resize(points);
+    }
+    catch (const std::bad_alloc&)
+    {
+      return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate the propagated optical depths on the host (out of memory)");
+    }
+    auto position = [&](std::size_t q) {
+      const std::size_t k = q / layer, r = q - k * layer, j = r / lat.nx, i = r - j * lat.nx;
+      return rteVec3(static_cast<float>(i) * lat.sx, static_cast<float>(j) * lat.sy,
+                     static_cast<float>(k) * lat.sz);
+    };
+    for (int l = 0; l < numLights; ++l)
+    {
+      const RteLight light = problem.lights[l];
+      const RteVec3 c = rteVec3(light.x, light.y, light.z);
+      auto shellOf = [&](std::size_t q) {
+        const RteVec3 x = position(q);
+        const double dx = double(x.x) - c.x, dy = double(x.y) - c.y, dz = double(x.z) - c.z;
+        return static_cast<std::size_t>(std::sqrt(dx * dx + dy * dy + dz * dz) / width);
+      };
+      // counting sort of the points by shell
+      std::size_t lo = std::numeric_limits<std::size_t>::max(), hi = 0;
+      for (std::size_t q = 0; q < points; ++q)
+      {
+        const std::size_t s = shellOf(q);
+        lo = std::min(lo, s);
+        hi = std::max(hi, s);
+      }
+      start.assign(hi - lo + 2, 0);
+      for (std::size_t q = 0; q < points; ++q)
+      {
+        ++start[shellOf(q) - lo + 1];
+      }
+      for (std::size_t s = 1; s < start.size(); ++s)
+      {
+        start[s] += start[s - 1];
+      }
+      {
+        std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+        for (std::size_t q = 0; q < points; ++q)
+        {
+          order[fill[shellOf(q) - lo]++] = static_cast<std::uint32_t>(q);
+        }
+      }
+      float* d = depths.data() + 2 * points * static_cast<std::size_t>(l);
+      const std::size_t shells = start.size() - 1;
+      const std::size_t report = std::max<std::size_t>(1, shells / 20);
+      for (std::size_t s = 0; s < shells; ++s)
+      {
+        const std::size_t a = start[s], n = start[s + 1] - a;
+        if (n == 0)
+        {
+          continue;
+        }
+        const std::size_t grain = std::max<std::size_t>(64, n / (4 * this->Pool.Size()) + 1);
+        this->Pool.ParallelFor(n, grain, [&](std::size_t begin, std::size_t end, int) {
+          for (std::size_t e = a + begin; e < a + end; ++e)
+          {
+            const std::size_t q = order[e];
+            const RteVec3 x = position(q);
+            float tau = 0.0f, tauE = 0.0f;
+            if (!rtePropagateOpticalDepth(marchField.data(), whole, c, x, back, maxStep, spread, d,
+                                          &tau, &tauE))
+            {
+              rteMarchOpticalDepth(marchField.data(), whole, c, x, maxStep, &tau, &tauE);
+            }
+            d[2 * q] = tau;
+            d[2 * q + 1] = tauE;
+          }
+        });
+        if (progress && (s + 1) % report == 0 &&
+            !progress(0.8 * (l + static_cast<double>(s + 1) / shells) / numLights))
+        {
+          return Status::Error(ErrorCode::Aborted, "InitialApproximation aborted");
+        }
       }
     }
     return Status::Success();

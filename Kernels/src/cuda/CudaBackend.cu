@@ -52,7 +52,7 @@ __global__ void InitialKernel(long count, long offset, RteParams prm, const floa
   {
     return;
   }
-  rteInitialApproximationAt(gid + offset, prm, extinction, albedo, anisotropy, march, lights,
+  rteInitialApproximationAt(gid + offset, prm, extinction, albedo, anisotropy, march, 0, lights,
                             phaseTable, direct, depth, source, guess);
 }
 

@@ -17,7 +17,7 @@ __kernel void rteInitialApproximationKernel(long count, long offset, RteParams p
   {
     return;
   }
-  rteInitialApproximationAt(gid + offset, prm, extinction, albedo, anisotropy, march, lights,
+  rteInitialApproximationAt(gid + offset, prm, extinction, albedo, anisotropy, march, 0, lights,
                             phaseTable, direct, depth, source, guess);
 }
 

@@ -204,6 +204,77 @@ RTE_FN void rteMarchOpticalDepth(const RTE_GLOBAL float* extinction2, RteVolume 
   *tauE = sumE * ds;
 }
 
+/* Optical depths propagated outward from the light (short characteristics; InitialApproximation's
+ * OpticalDepthMethod = Propagated): from the lattice point x step back a length `back` towards
+ * the light to x', and take tau(x) = tau(x') + the march from x' to x (the same midpoint rule as
+ * rteMarchOpticalDepth, steps of at most maxStep), the same for tauE, where tau(x') and tauE(x')
+ * are trilinear in `depths` ((tau, tauE) interleaved per point of the grid `vol`). The caller
+ * orders the points so that the 8 points around x' are done before x: by distance from the
+ * light, in shells of width w, with back >= the cell diagonal + w. Returns 0, and leaves tau and
+ * tauE alone, where x is within `back` + 2 cell diagonals of the light (the corners' distances
+ * divide) or x' lies outside the lattice points' box:
+ * there the caller marches exactly (a short march: the segment leaves the box within `back`). */
+/* How far the propagation steps back (cell diagonals), and the difference in optical depth
+ * across the 8 points around x' above which it marches exactly instead (a shadow's edge, which
+ * the interpolation would smear). Measured against the exact march (Kernels.OpticalDepth,
+ * docs/Accuracy.md): 5 diagonals gave half the error of 1.5 for 1.5x the time. */
+#define RTE_PROPAGATE_BACK 5.0f
+#define RTE_PROPAGATE_SPREAD 3.0f
+
+RTE_FN int rtePropagateOpticalDepth(const RTE_GLOBAL float* extinction2, RteVolume vol,
+                                    RteVec3 lightPos, RteVec3 x, float back, float maxStep,
+                                    float spread, const RTE_GLOBAL float* depths, float* tau,
+                                    float* tauE)
+{
+  RteVec3 d = rteSub(x, lightPos);
+  float r = rteLength(d);
+  float diagonal = RTE_SQRT(vol.sx * vol.sx + vol.sy * vol.sy + vol.sz * vol.sz);
+  if (!(r > back + 2.0f * diagonal))
+  {
+    return 0;
+  }
+  RteVec3 xp = rteAddScaled(x, d, -back / r);
+  if (xp.x < 0.0f || xp.y < 0.0f || xp.z < 0.0f || xp.x > (float)(vol.nx - 1) * vol.sx ||
+      xp.y > (float)(vol.ny - 1) * vol.sy || xp.z > (float)(vol.nz - 1) * vol.sz)
+  {
+    return 0;
+  }
+  /* interpolate tau / r (the mean extinction along the ray from the light, smooth: exact for a
+   * homogeneous medium) rather than tau, whose growth with r the interpolation overestimates
+   * (tau = sigma r is convex across the ray), an error that accumulates step after step */
+  float fx, fy, fz;
+  int i = rteAxisCellMode(xp.x, vol.sx, vol.nx, 1, &fx);
+  int j = rteAxisCellMode(xp.y, vol.sy, vol.ny, 1, &fy);
+  int k = rteAxisCellMode(xp.z, vol.sz, vol.nz, 1, &fz);
+  float rp = r - back;
+  float sumT = 0.0f, sumE = 0.0f, lo = 3.0e38f, hi = -3.0e38f;
+  for (int c = 0; c < 8; ++c)
+  {
+    int ci = i + ((c & 1) && vol.nx > 1 ? 1 : 0);
+    int cj = j + ((c & 2) && vol.ny > 1 ? 1 : 0);
+    int ck = k + ((c & 4) && vol.nz > 1 ? 1 : 0);
+    float w = ((c & 1) ? fx : 1.0f - fx) * ((c & 2) ? fy : 1.0f - fy) * ((c & 4) ? fz : 1.0f - fz);
+    RteIndex q = ((RteIndex)ck * vol.ny + cj) * vol.nx + ci;
+    float rc = rteLength(rteSub(rteVec3((float)ci * vol.sx, (float)cj * vol.sy, (float)ck * vol.sz),
+                                lightPos));
+    float ratio = depths[2 * q] / rc;
+    sumT += w * ratio;
+    sumE += w * depths[2 * q + 1] / rc;
+    lo = ratio < lo ? ratio : lo;
+    hi = ratio > hi ? ratio : hi;
+  }
+  /* across a shadow's edge the interpolation would smear it: march exactly there */
+  if ((hi - lo) * rp > spread)
+  {
+    return 0;
+  }
+  float segT, segE;
+  rteMarchOpticalDepth(extinction2, vol, xp, x, maxStep, &segT, &segE);
+  *tau = sumT * rp + segT;
+  *tauE = sumE * rp + segE;
+  return 1;
+}
+
 /* Effective transport coefficient sigma_e = sqrt(3 sigma_a sigma_t'), sigma_t' = sigma_t(1-a g)
  * (paper eq. 9 and the reduced extinction after eq. 4). */
 RTE_FN float rteEffectiveTransport(float sigmaT, float albedo, float g)

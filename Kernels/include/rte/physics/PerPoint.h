@@ -25,11 +25,15 @@ RTE_FN void rteStorageIndex(RteIndex p, RteLattice lat, int* i, int* j, int* k)
 }
 
 /* InitialApproximation at point p: ray march every light through the whole grid's march field
- * ((sigma_t, sigma_e) interleaved), then the direct fluence, optical depths, source and guess. */
+ * ((sigma_t, sigma_e) interleaved), then the direct fluence, optical depths, source and guess.
+ * `depths` (may be 0): (tau, tauE) of each light at every point of the whole grid, computed
+ * beforehand (rtePropagateOpticalDepth; light l's at (l * whole points + q) * 2), used instead of
+ * the march. */
 RTE_FN void rteInitialApproximationAt(RteIndex p, RteParams prm, const RTE_GLOBAL float* extinction,
                                       const RTE_GLOBAL float* albedo,
                                       const RTE_GLOBAL float* anisotropy,
                                       const RTE_GLOBAL float* march,
+                                      const RTE_GLOBAL float* depths,
                                       const RTE_GLOBAL RteLight* lights,
                                       const RTE_CONSTANT float* phaseTable,
                                       RTE_GLOBAL float* direct, RTE_GLOBAL float* depth,
@@ -60,8 +64,18 @@ RTE_FN void rteInitialApproximationAt(RteIndex p, RteParams prm, const RTE_GLOBA
   {
     RteLight light = lights[l];
     float tau, tauE;
-    rteMarchOpticalDepth(march, whole, rteVec3(light.x, light.y, light.z), x, prm.marchStep,
-                         &tau, &tauE);
+    if (depths)
+    {
+      RteIndex wholePoints = (RteIndex)lat.nx * (RteIndex)lat.ny * (RteIndex)lat.nzGlobal;
+      RteIndex q = p + (RteIndex)lat.kGlobal * (RteIndex)lat.nx * (RteIndex)lat.ny;
+      tau = depths[((RteIndex)l * wholePoints + q) * 2];
+      tauE = depths[((RteIndex)l * wholePoints + q) * 2 + 1];
+    }
+    else
+    {
+      rteMarchOpticalDepth(march, whole, rteVec3(light.x, light.y, light.z), x, prm.marchStep,
+                           &tau, &tauE);
+    }
     fluence += rteInitialApproximationPoint(x, extinction[p], albedo[p], g, light, tau, tauE,
                                             lat.sx, lat.sy, lat.sz, phaseTable, q, guessHere);
     depth[p * prm.numLights + l] = tau;
