@@ -5,6 +5,7 @@
 // against the exact one (relative L2 of the direct fluence and of the source). Prints a table
 // and writes JSON.
 //   rte_optical_depth_bench [--sizes 64x64x32,128x128x64,...] [--repeats 2] [--json out.json]
+//                           [--only exact|propagated]   (one method: for profiling; no error)
 #include "BenchCommon.h"
 #include "rte/Compare.h"
 #include "rte/Scenes.h"
@@ -23,6 +24,7 @@ int main(int argc, char** argv)
 {
   std::string sizes = "64x64x32,128x128x64,256x256x128", jsonPath = "optical_depth_bench.json";
   int repeats = 2;
+  std::string only;
   for (int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
@@ -33,6 +35,8 @@ int main(int argc, char** argv)
       repeats = std::max(1, std::atoi(v.c_str())), ++i;
     else if (a == "--json")
       jsonPath = v, ++i;
+    else if (a == "--only" && (v == "exact" || v == "propagated"))
+      only = v, ++i;
     else
     {
       std::fprintf(stderr, "unknown argument %s\n", a.c_str());
@@ -74,6 +78,8 @@ int main(int argc, char** argv)
     for (int r = 0; r < repeats; ++r)
       for (int m = 0; m < 2; ++m)
       {
+        if (!only.empty() && (m == 0) != (only == "exact"))
+          continue;
         rte::InitialApproximationOptions options;
         options.opticalDepth = methods[m];
         const auto t0 = std::chrono::steady_clock::now();
@@ -86,8 +92,8 @@ int main(int argc, char** argv)
         }
         best[m] = std::min(best[m], s);
       }
-    const double direct = rte::RelativeL2(result[1].directFluence, result[0].directFluence);
-    const double source = rte::RelativeL2(result[1].source.data, result[0].source.data);
+    const double direct = only.empty() ? rte::RelativeL2(result[1].directFluence, result[0].directFluence) : 0.0;
+    const double source = only.empty() ? rte::RelativeL2(result[1].source.data, result[0].source.data) : 0.0;
     std::printf("%-14s %12.3f %14.3f %8.1fx %12.2e %12.2e\n", item.c_str(), best[0], best[1],
                 best[0] / best[1], direct, source);
     std::fflush(stdout);

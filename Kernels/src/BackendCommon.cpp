@@ -21,6 +21,7 @@ RteParams MakeParams(const Problem& problem, bool midpoint, bool diffusionGuess,
   prm.numLights = static_cast<int>(problem.lights.size());
   prm.diffusionGuess = diffusionGuess ? 1 : 0;
   prm.marchStep = marchStep;
+  prm.directOnly = 0;
   return prm;
 }
 

@@ -259,6 +259,10 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   {
     return st;
   }
+  // the source is always replaced by the collided source below; the guess by the diffusion solve
+  // on a whole grid (a slab's solve may not come: ApplyMediaGuess), or it is zero
+  run.directTermOnly = StoresWholeGrid(problem) &&
+    (!run.diffusionGuess || run.guess == MediaGuess::Diffusion || run.bootstrap);
   st = backend.InitialApproximation(problem, marchField, run, result, progress);
   if (!st)
   {

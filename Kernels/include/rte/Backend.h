@@ -53,6 +53,10 @@ struct InitialApproximationOptions
 {
   double rayMarchStep = 0.5; // ray-march step, in units of the smallest spacing
   OpticalDepthMethod opticalDepth = OpticalDepthMethod::Auto;
+  // Set by RunInitialApproximation, not by callers: the backend computes the direct fluence and
+  // optical depths only, where the source and the guess it would compute are replaced anyway
+  // (the collided source always; the guess by the diffusion solve on a whole grid, or by zero)
+  bool directTermOnly = false;
   bool diffusionGuess = true; // false: start the media term from zero
   MediaGuess guess = MediaGuess::Diffusion;
   // Bootstrap the FCC iteration from the diffusion solve (rte/Diffusion.h): the source carries

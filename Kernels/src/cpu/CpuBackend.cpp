@@ -610,8 +610,9 @@ public:
     {
       return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate its results on the host (out of memory)");
     }
-    const RteParams prm = MakeParams(problem, true, options.diffusionGuess,
+    RteParams prm = MakeParams(problem, true, options.diffusionGuess,
       static_cast<float>(options.rayMarchStep));
+    prm.directOnly = options.directTermOnly ? 1 : 0;
     // Propagated: every light's (tau, tauE) over the whole grid first, in the first 80 % of the
     // progress; then the per-point bodies read them instead of marching
     std::vector<float> depths;

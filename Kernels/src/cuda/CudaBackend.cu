@@ -674,8 +674,9 @@ public:
     RTE_CUDA_CHECK(cudaSetDevice(this->Device), "cudaSetDevice");
     const std::size_t n = problem.StoredPoints();
     const int numLights = static_cast<int>(problem.lights.size());
-    const RteParams prm = MakeParams(problem, true, options.diffusionGuess,
+    RteParams prm = MakeParams(problem, true, options.diffusionGuess,
       static_cast<float>(options.rayMarchStep));
+    prm.directOnly = options.directTermOnly ? 1 : 0;
     DeviceBuffer ext, alb, ani, march, lights, phase, direct, depth, source, guess;
     Status st = Alloc(ext, n * 4, problem.extinction.data(), "the extinction");
     if (st) st = Alloc(alb, n * 4, problem.albedo.data(), "the albedo");

@@ -689,8 +689,9 @@ public:
   {
     const std::size_t n = problem.StoredPoints();
     const int numLights = static_cast<int>(problem.lights.size());
-    const RteParams prm = MakeParams(problem, true, options.diffusionGuess,
+    RteParams prm = MakeParams(problem, true, options.diffusionGuess,
       static_cast<float>(options.rayMarchStep));
+    prm.directOnly = options.directTermOnly ? 1 : 0;
     Buffer ext, alb, ani, march, lights, phase, direct, depth, source, guess;
     Status st = this->CL->Alloc(ext, n * 4, problem.extinction.data(), "the extinction");
     if (st) st = this->CL->Alloc(alb, n * 4, problem.albedo.data(), "the albedo");

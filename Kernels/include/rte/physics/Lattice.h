@@ -70,6 +70,9 @@ typedef struct
   int numLights;
   int diffusionGuess;    /* InitialApproximation: 1 start from diffusion, 0 from zero        */
   float marchStep;       /* InitialApproximation: ray-march step (solver units)              */
+  int directOnly;        /* InitialApproximation: 1 the direct fluence and optical depths only
+                          * (the source and guess are replaced afterwards: the collided source,
+                          * the diffusion solve), 0 also the analytic source and guess */
 } RteParams;
 
 /* ------------------------------------------------------------------ small vector helpers */

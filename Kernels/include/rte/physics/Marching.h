@@ -356,6 +356,18 @@ RTE_FN float rteCellBallRadius(float sx, float sy, float sz)
  *    the exact media radiance always exceeds (the fallback where diffusion fails).
  * `source` and `guess` are accumulated (superposition of lights); the direct fluence is
  * returned. */
+/* The direct fluence at the lattice point p: light.intensity e^-tau / r^2, at the light itself
+ * the mean of 1/r^2 over the cell's ball (finite). */
+RTE_FN float rteDirectFluencePoint(RteVec3 p, RteLight light, float tau, float sx, float sy,
+                                   float sz)
+{
+  float r = rteLength(rteSub(p, rteVec3(light.x, light.y, light.z)));
+  float ballRadius = rteCellBallRadius(sx, sy, sz);
+  float invR2 = r > 1.0e-6f * ballRadius ? 1.0f / (r * r)
+                                         : rteInverseSquareBallAverage(r, ballRadius);
+  return light.intensity * RTE_EXP(-tau) * invR2;
+}
+
 RTE_FN float rteInitialApproximationPoint(RteVec3 p, float sigmaT, float albedo, float g,
                                           RteLight light, float tau, float tauE,
                                           float sx, float sy, float sz,
@@ -366,10 +378,7 @@ RTE_FN float rteInitialApproximationPoint(RteVec3 p, float sigmaT, float albedo,
   RteVec3 rel = rteSub(p, lightPos);
   float r = rteLength(rel);
   float ballRadius = rteCellBallRadius(sx, sy, sz);
-  /* point value of the direct fluence; at the light itself the cell average (finite) */
-  float invR2 = r > 1.0e-6f * ballRadius ? 1.0f / (r * r)
-                                         : rteInverseSquareBallAverage(r, ballRadius);
-  float directFluence = light.intensity * RTE_EXP(-tau) * invR2;
+  float directFluence = rteDirectFluencePoint(p, light, tau, sx, sy, sz);
 
   float kappa[5];
   float gamma = rtePhaseKernel(phaseTable, g, kappa);

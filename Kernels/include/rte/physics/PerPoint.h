@@ -76,8 +76,10 @@ RTE_FN void rteInitialApproximationAt(RteIndex p, RteParams prm, const RTE_GLOBA
       rteMarchOpticalDepth(march, whole, rteVec3(light.x, light.y, light.z), x, prm.marchStep,
                            &tau, &tauE);
     }
-    fluence += rteInitialApproximationPoint(x, extinction[p], albedo[p], g, light, tau, tauE,
-                                            lat.sx, lat.sy, lat.sz, phaseTable, q, guessHere);
+    fluence += prm.directOnly
+      ? rteDirectFluencePoint(x, light, tau, lat.sx, lat.sy, lat.sz)
+      : rteInitialApproximationPoint(x, extinction[p], albedo[p], g, light, tau, tauE, lat.sx,
+                                     lat.sy, lat.sz, phaseTable, q, guessHere);
     depth[p * prm.numLights + l] = tau;
   }
   direct[p] = fluence;
