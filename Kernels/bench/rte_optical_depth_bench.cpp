@@ -94,12 +94,21 @@ int main(int argc, char** argv)
       }
     const double direct = only.empty() ? rte::RelativeL2(result[1].directFluence, result[0].directFluence) : 0.0;
     const double source = only.empty() ? rte::RelativeL2(result[1].source.data, result[0].source.data) : 0.0;
-    std::printf("%-14s %12.3f %14.3f %8.1fx %12.2e %12.2e\n", item.c_str(), best[0], best[1],
-                best[0] / best[1], direct, source);
+    if (only.empty())
+      std::printf("%-14s %12.3f %14.3f %8.1fx %12.2e %12.2e\n", item.c_str(), best[0], best[1],
+                  best[0] / best[1], direct, source);
+    else
+      std::printf("%-14s %12.3f %14.3f\n", item.c_str(), only == "exact" ? best[0] : 0.0,
+                  only == "propagated" ? best[1] : 0.0);
     std::fflush(stdout);
-    json << (first ? "" : ", ") << "{\"grid\": \"" << item << "\", \"exact_seconds\": " << best[0]
-         << ", \"propagated_seconds\": " << best[1] << ", \"direct_fluence_l2\": " << direct
-         << ", \"source_l2\": " << source << "}";
+    json << (first ? "" : ", ") << "{\"grid\": \"" << item << "\"";
+    if (only != "propagated")
+      json << ", \"exact_seconds\": " << best[0];
+    if (only != "exact")
+      json << ", \"propagated_seconds\": " << best[1];
+    if (only.empty())
+      json << ", \"direct_fluence_l2\": " << direct << ", \"source_l2\": " << source;
+    json << "}";
     first = false;
   }
   json << "], \"repeats\": " << repeats << "}\n";
