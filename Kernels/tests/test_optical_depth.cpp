@@ -147,6 +147,76 @@ int main()
     RTE_CHECK(tauDiff <= c.tauBound, "%s: optical depth differs by %.3f", c.name, tauDiff);
   }
 
+  // awkward grids: degenerate axes, anisotropic spacing, several lights (one on a lattice
+  // point, one far outside, one in a corner), random thin media (up to 0.2 per spacing, so that
+  // most points are propagated, not marched) with voids: finite, non-negative, and close to
+  // Exact (bounds about 1.5x the worst measured: direct fluence L2 2.1e-4, optical depth 0.50 in
+  // the white-noise media, the interpolation's worst case)
+  {
+    struct Awkward
+    {
+      int n[3];
+      double s[3];
+    };
+    const Awkward grids[] = { { { 1, 1, 80 }, { 1, 1, 1 } }, { { 1, 50, 50 }, { 1, 1, 1 } },
+                              { { 80, 1, 1 }, { 1, 1, 1 } }, { { 2, 2, 2 }, { 1, 1, 1 } },
+                              { { 48, 24, 60 }, { 1.0, 2.0, 0.5 } }, { { 40, 52, 20 }, { 0.3, 0.3, 0.9 } } };
+    unsigned seed = 12345u;
+    auto rnd = [&]() {
+      seed = seed * 1664525u + 1013904223u;
+      return (seed >> 8) / 16777216.0;
+    };
+    for (const Awkward& a : grids)
+    {
+      rte::Scene scene;
+      for (int c = 0; c < 3; ++c)
+      {
+        scene.grid.dims[c] = a.n[c];
+        scene.grid.spacing[c] = a.s[c];
+      }
+      const std::size_t n = scene.grid.PointCount();
+      scene.medium.extinction.resize(n);
+      scene.medium.albedo.assign(n, 0.8f);
+      scene.medium.anisotropy.assign(n, 0.3f);
+      for (std::size_t p = 0; p < n; ++p)
+        scene.medium.extinction[p] = rnd() < 0.2 ? 0.0f : static_cast<float>(0.2 * rnd() / a.s[0]);
+      const double ext[3] = { (a.n[0] - 1) * a.s[0], (a.n[1] - 1) * a.s[1], (a.n[2] - 1) * a.s[2] };
+      rte::PointLight on, far, corner;
+      on.position = { { std::floor(a.n[0] / 2) * a.s[0], std::floor(a.n[1] / 2) * a.s[1], std::floor(a.n[2] / 2) * a.s[2] } };
+      far.position = { { -3.0 * ext[0] - 10.0, 0.5 * ext[1], 2.0 * ext[2] + 5.0 } };
+      corner.position = { { ext[0], ext[1], 0.0 } };
+      scene.lights = { on, far, corner };
+      char name[96];
+      std::snprintf(name, sizeof(name), "awkward %dx%dx%d, spacing %g %g %g, 3 lights", a.n[0], a.n[1],
+                    a.n[2], a.s[0], a.s[1], a.s[2]);
+      Run exact, propagated;
+      const bool ok = Solve(*cpu, scene, rte::Slab(), rte::OpticalDepthMethod::Exact, exact) &&
+        Solve(*cpu, scene, rte::Slab(), rte::OpticalDepthMethod::Propagated, propagated);
+      RTE_CHECK(ok, "%s: a run failed", name);
+      if (!ok)
+        continue;
+      bool finite = true;
+      for (float t : propagated.ia.opticalDepth)
+        finite = finite && std::isfinite(t) && t >= 0.0f;
+      for (float f : propagated.ia.directFluence)
+        finite = finite && std::isfinite(f) && f >= 0.0f;
+      const double direct = rte::RelativeL2(propagated.ia.directFluence, exact.ia.directFluence);
+      // each light's optical depths (interleaved per point) against Exact's, where tau < 5
+      double tauDiff[3] = { 0.0, 0.0, 0.0 };
+      for (std::size_t q = 0; q < exact.ia.opticalDepth.size(); ++q)
+        if (exact.ia.opticalDepth[q] < 5.0f)
+          tauDiff[q % 3] = std::max(tauDiff[q % 3], std::fabs(static_cast<double>(
+            propagated.ia.opticalDepth[q]) - exact.ia.opticalDepth[q]));
+      const double worstTau = std::max(tauDiff[0], std::max(tauDiff[1], tauDiff[2]));
+      RTE_REPORT("%-50s finite and >= 0: %s; direct fluence L2 against Exact %.2e (bound 3e-4); max "
+                 "|d tau| where tau < 5, per light: %.3f %.3f %.3f (bound 0.75)", name,
+                 finite ? "yes" : "NO", direct, tauDiff[0], tauDiff[1], tauDiff[2]);
+      RTE_CHECK(worstTau <= 0.75, "%s: optical depth differs by %.3f", name, worstTau);
+      RTE_CHECK(finite, "%s: a non-finite or negative optical depth or fluence", name);
+      RTE_CHECK(direct <= 3e-4, "%s: direct fluence L2 %.2e", name, direct);
+    }
+  }
+
   // a slab of a 2-slab run: the whole grid's propagation on each slab, the same values
   {
     rte::Scene scene = rte::MakeScene(rte::SceneKind::Cloud, cloud);
