@@ -245,5 +245,26 @@ int main()
       RTE_CHECK(differ == 0, "slab %d: %zu optical depths differ from one rank's", s, differ);
     }
   }
+  // abort during the propagation: the stage stops at the next progress check, reports Aborted,
+  // and runs again
+  {
+    rte::Scene scene = rte::MakeScene(rte::SceneKind::Cloud, cloud);
+    rte::Problem problem;
+    rte::MakeProblem(scene, rte::Slab(), problem);
+    const std::vector<float> march = rte::BuildMarchField(problem);
+    rte::InitialApproximationOptions options;
+    options.opticalDepth = rte::OpticalDepthMethod::Propagated;
+    rte::InitialApproximationResult r;
+    double lastProgress = -1.0;
+    rte::Status st = rte::RunInitialApproximation(*cpu, problem, march, options, r, [&](double f) {
+      lastProgress = f;
+      return f < 0.2; // stop within the propagation (its first 80 %)
+    });
+    RTE_REPORT("abort during the propagation: %s at progress %.2f", st.message.c_str(), lastProgress);
+    RTE_CHECK(!st.Ok() && st.code == rte::ErrorCode::Aborted && lastProgress < 0.8,
+              "abort during the propagation: got '%s' at progress %.2f", st.message.c_str(), lastProgress);
+    st = rte::RunInitialApproximation(*cpu, problem, march, options, r);
+    RTE_CHECK(st.Ok(), "after the abort the stage runs again: %s", st.message.c_str());
+  }
   return RTE_TEST_RESULT();
 }
