@@ -91,11 +91,11 @@ public:
 
   ///@{
   /// How the optical depth from each light to each point is found (rte::OpticalDepthMethod):
-  /// 0 Auto (default: Propagated on the CPU backend when the ray-march step is at least one grid
-  /// step, as the Draft preset's is; otherwise Exact), 1 Exact (a ray march from the light to
-  /// every point, O(N^(4/3))), 2 Propagated (outward from the light, a short march per point from
-  /// the points nearer the light, O(N); CPU backend only, its error against Exact in
-  /// docs/Accuracy.md). Other values are an error.
+  /// 0 Auto (default: Propagated when the ray-march step is at least one grid step, as the
+  /// Draft preset's is; otherwise Exact), 1 Exact (a ray march from the light to every point,
+  /// O(N^(4/3))), 2 Propagated (outward from the light, a short march per point from the points
+  /// nearer the light, O(N), on every backend; its error against Exact in docs/Accuracy.md).
+  /// Other values are an error.
   vtkSetMacro(OpticalDepthMethod, int);
   vtkGetMacro(OpticalDepthMethod, int);
   ///@}

@@ -29,7 +29,7 @@ case "$STEP" in
     ;;
   tests)
     (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout ${T_TESTS:-200} ctest -j4 --output-on-failure \
-      -R "Acceleration.CUDA|HardCases.CUDA|Backends.CUDA|Physics.CUDA|RandomScenes.CUDA|Effects.CUDA") \
+      -R "Acceleration.CUDA|HardCases.CUDA|Backends.CUDA|Physics.CUDA|RandomScenes.CUDA|Effects.CUDA|OpticalDepth.CUDA") \
       > "$OUT/ctest.log" 2>&1
     grep -E "tests passed|Failed|Passed|Skipped|FAIL|Timeout" "$OUT/ctest.log" | tee -a "$SUMMARY"
     ;;
@@ -55,18 +55,18 @@ case "$STEP" in
   mini)
     # the least that checks the CUDA code paths never run yet (device-side correction,
     # fixed-order residual): two test programs, no benchmark
-    BUILD_TARGETS="rte_test_acceleration rte_test_physics" bash "$0" build || exit 1
-    (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout ${T_TESTS:-150} ctest -j2 --output-on-failure \
-      -R "Acceleration.CUDA|Physics.CUDA") > "$OUT/ctest.log" 2>&1
+    BUILD_TARGETS="rte_test_acceleration rte_test_physics rte_test_optical_depth" bash "$0" build || exit 1
+    (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout ${T_TESTS:-150} ctest -j3 --output-on-failure \
+      -R "Acceleration.CUDA|Physics.CUDA|OpticalDepth.CUDA") > "$OUT/ctest.log" 2>&1
     grep -E "tests passed|Failed|Passed|FAIL|bytes per point|iterations|reproducible" "$OUT/ctest.log" | head -60 | tee -a "$SUMMARY"
     ;;
   lean)
     # the least that shows the device-side correction: its tests, the CUDA benchmark against the
     # CPU's, and the bare sweep (rte_bench)
-    BUILD_TARGETS="rte_test_acceleration rte_test_backends rte_test_hardcases rte_test_physics rte_accel_bench rte_bench" \
+    BUILD_TARGETS="rte_test_acceleration rte_test_backends rte_test_hardcases rte_test_physics rte_test_optical_depth rte_accel_bench rte_bench" \
       bash "$0" build || exit 1
     (cd $B && RTE_REQUIRE_BACKENDS=CUDA timeout 150 ctest -j4 --output-on-failure \
-      -R "Acceleration.CUDA|Backends.CUDA|HardCases.CUDA|Physics.CUDA") > "$OUT/ctest.log" 2>&1
+      -R "Acceleration.CUDA|Backends.CUDA|HardCases.CUDA|Physics.CUDA|OpticalDepth.CUDA") > "$OUT/ctest.log" 2>&1
     grep -E "tests passed|Failed|Passed|FAIL|bytes per point|iterations" "$OUT/ctest.log" | head -60 | tee -a "$SUMMARY"
     T_ACCEL=80 bash "$0" cuda a050,a090,a099,a100,cloud
     T_ACCEL=90 bash "$0" cpu a099,a100

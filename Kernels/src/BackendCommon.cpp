@@ -4,12 +4,57 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <cstdio>
 #include <cstdlib>
 
 namespace rte
 {
+
+void MakePropagationOrder(const Problem& problem, const RteLight& light, PropagationOrder& out)
+{
+  const RteLattice& lat = problem.lattice;
+  out.whole.nx = lat.nx;
+  out.whole.ny = lat.ny;
+  out.whole.nz = lat.nzGlobal;
+  out.whole.sx = lat.sx;
+  out.whole.sy = lat.sy;
+  out.whole.sz = lat.sz;
+  const std::size_t layer = static_cast<std::size_t>(lat.nx) * lat.ny;
+  const std::size_t points = layer * static_cast<std::size_t>(lat.nzGlobal);
+  const double diagonal = std::sqrt(double(lat.sx) * lat.sx + double(lat.sy) * lat.sy +
+                                    double(lat.sz) * lat.sz);
+  const double width = (RTE_PROPAGATE_BACK - 1.0) * diagonal;
+  // back >= diagonal + width (the 8 points around the point stepped back to lie in earlier
+  // shells), with a margin for the float arithmetic of the step back
+  out.back = static_cast<float>(1.001 * (diagonal + width));
+  out.spread = RTE_PROPAGATE_SPREAD;
+  auto shellOf = [&](std::size_t q) {
+    const std::size_t k = q / layer, r = q - k * layer, j = r / lat.nx, i = r - j * lat.nx;
+    const double dx = double(static_cast<float>(i) * lat.sx) - light.x;
+    const double dy = double(static_cast<float>(j) * lat.sy) - light.y;
+    const double dz = double(static_cast<float>(k) * lat.sz) - light.z;
+    return static_cast<std::size_t>(std::sqrt(dx * dx + dy * dy + dz * dz) / width);
+  };
+  // a counting sort of the points by shell
+  std::size_t lo = std::numeric_limits<std::size_t>::max(), hi = 0;
+  for (std::size_t q = 0; q < points; ++q)
+  {
+    const std::size_t s = shellOf(q);
+    lo = std::min(lo, s);
+    hi = std::max(hi, s);
+  }
+  out.start.assign(hi - lo + 2, 0);
+  for (std::size_t q = 0; q < points; ++q)
+    ++out.start[shellOf(q) - lo + 1];
+  for (std::size_t s = 1; s < out.start.size(); ++s)
+    out.start[s] += out.start[s - 1];
+  out.order.resize(points);
+  std::vector<std::size_t> fill(out.start.begin(), out.start.end() - 1);
+  for (std::size_t q = 0; q < points; ++q)
+    out.order[fill[shellOf(q) - lo]++] = static_cast<std::uint32_t>(q);
+}
 
 RteParams MakeParams(const Problem& problem, bool midpoint, bool diffusionGuess, float marchStep)
 {

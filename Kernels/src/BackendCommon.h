@@ -7,12 +7,30 @@
 #include "rte/Physics.h"
 #include "rte/Problem.h"
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
 namespace rte
 {
+
+// The order in which the points of the whole grid get their propagated optical depths from one
+// light (OpticalDepthMethod Propagated, rtePropagatePointAt): shells of distance from the light
+// of width (RTE_PROPAGATE_BACK - 1) cell diagonals, each point stepping back RTE_PROPAGATE_BACK
+// diagonals, so that a shell reads only earlier shells' points and runs in parallel.
+// order[start[s] .. start[s + 1]) are the points of shell s (storage indices of the whole grid).
+struct PropagationOrder
+{
+  RteVolume whole{};
+  float back = 0.0f;   // the step back (solver units)
+  float spread = RTE_PROPAGATE_SPREAD;
+  std::vector<std::uint32_t> order;
+  std::vector<std::size_t> start;
+};
+// Fills `out` for light `light` of `problem`'s whole grid (at most 2^32 - 1 points, which
+// RunInitialApproximation checks). Throws std::bad_alloc when the host is out of memory.
+void MakePropagationOrder(const Problem& problem, const RteLight& light, PropagationOrder& out);
 
 // The scalars of Physics.h's per-point bodies for a problem.
 RteParams MakeParams(const Problem& problem, bool midpoint, bool diffusionGuess,

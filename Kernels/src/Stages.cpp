@@ -222,22 +222,14 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   // Auto: propagated (O(N) instead of O(N^(4/3)), at the error docs/Accuracy.md measures
   // against the exact march: up to about 1 % in the direct fluence and 4 % in the source) where
   // the accuracy asked for allows it, a ray-march step of at least one grid step (the Draft
-  // preset's), and on the CPU backend; otherwise the exact march.
+  // preset's); otherwise the exact march.
   InitialApproximationOptions run = options;
   result.opticalDepthNote.clear();
   const std::size_t wholePoints = problem.grid.PointCount();
   if (run.opticalDepth == OpticalDepthMethod::Auto)
   {
-    run.opticalDepth = backend.Kind() == BackendKind::CPU && run.rayMarchStep >= 1.0
-      ? OpticalDepthMethod::Propagated
-      : OpticalDepthMethod::Exact;
-  }
-  if (run.opticalDepth == OpticalDepthMethod::Propagated && backend.Kind() != BackendKind::CPU)
-  {
-    run.opticalDepth = OpticalDepthMethod::Exact;
-    result.opticalDepthNote = std::string("OpticalDepthMethod Propagated runs on the CPU backend "
-                                          "only: the ") + backend.Description() +
-      " backend marched every point exactly";
+    run.opticalDepth = run.rayMarchStep >= 1.0 ? OpticalDepthMethod::Propagated
+                                               : OpticalDepthMethod::Exact;
   }
   if (run.opticalDepth == OpticalDepthMethod::Propagated &&
       wholePoints > static_cast<std::size_t>(std::numeric_limits<std::uint32_t>::max()))

@@ -1,6 +1,7 @@
 // InitialApproximation's optical depths propagated outward from the light (OpticalDepthMethod
 // Propagated, O(N)) against the exact march from the light to every point (Exact, O(N^(4/3))),
-// on the CPU backend, on the scenes users bring: the cloud and the smoke plume lit from outside,
+// on the backend named by the argument (CPU by default; OpenCL and CUDA are also checked against
+// the CPU backend's propagation, to 1e-5; exit 77 when the backend is not available), on the scenes users bring: the cloud and the smoke plume lit from outside,
 // the tissue phantom lit at its surface, a homogeneous cube of 1 mean free path per voxel with
 // the light inside (closed form tau = sigma r too), and a hard shadow (a block of 5 mean free
 // paths per voxel in a thin medium, lit from outside). Checked, per scene: the relative L2 of the
@@ -89,10 +90,22 @@ rte::Scene Block(int n)
 }
 } // namespace
 
-int main()
+int main(int argc, char** argv)
 {
   std::string note;
-  std::unique_ptr<rte::Backend> cpu = rte::CreateBackend(rte::BackendKind::CPU, &note);
+  std::unique_ptr<rte::Backend> host = rte::CreateBackend(rte::BackendKind::CPU, &note);
+  // the backend under test (CPU by default; 77: not available here)
+  const std::string name = argc > 1 ? argv[1] : "CPU";
+  const rte::BackendKind kind = name == "OpenCL" ? rte::BackendKind::OpenCL
+    : (name == "CUDA" ? rte::BackendKind::CUDA : rte::BackendKind::CPU);
+  std::unique_ptr<rte::Backend> tested = kind == rte::BackendKind::CPU ? nullptr : rte::CreateBackend(kind, &note);
+  if (kind != rte::BackendKind::CPU && (!tested || tested->Kind() != kind))
+  {
+    std::printf("%s not available: %s\n", name.c_str(), note.c_str());
+    return 77;
+  }
+  rte::Backend* cpu = tested ? tested.get() : host.get();
+  RTE_REPORT("backend under test: %s", cpu->Description().c_str());
   rte::SceneOptions cloud;
   cloud.dims = { { 64, 64, 32 } };
   rte::SceneOptions smoke;
@@ -128,6 +141,18 @@ int main()
     const double stepSource = rte::RelativeL2(exact.ia.source.data, fine.ia.source.data);
     RTE_REPORT("%-50s the exact march's own step error (step 0.5 against 0.125): direct %.2e, source %.2e",
                c.name, stepDirect, stepSource);
+    if (tested)
+    {
+      // the same propagation on the CPU backend: the backends share rtePropagatePointAt and the
+      // order, so only the float arithmetic of the compilers differs
+      Run onHost;
+      const bool hostOk = Solve(*host, c.scene, rte::Slab(), rte::OpticalDepthMethod::Propagated, onHost);
+      const double across = hostOk ? rte::RelativeL2(propagated.ia.opticalDepth, onHost.ia.opticalDepth) : 1.0;
+      RTE_REPORT("%-50s %s against the CPU backend, Propagated: optical depth L2 %.2e (bound 1e-5)",
+                 c.name, name.c_str(), across);
+      RTE_CHECK(across <= 1e-5, "%s: %s's propagated optical depths differ from the CPU's by %.2e",
+                c.name, name.c_str(), across);
+    }
     const double direct = rte::RelativeL2(propagated.ia.directFluence, exact.ia.directFluence);
     const double source = rte::RelativeL2(propagated.ia.source.data, exact.ia.source.data);
     double tauDiff = 0.0, tauMax = 0.0;

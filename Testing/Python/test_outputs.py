@@ -90,8 +90,8 @@ rtetest.check(types_before == types_after and set(types_after.values()) == {"flo
 
 # InitialApproximation's OpticalDepthMethod through the filter (the method's error itself is
 # Kernels.OpticalDepth's): the field data names what ran; Auto takes Propagated only where the
-# accuracy asked for allows it (a ray-march step of at least one grid step, the Draft preset's)
-# and on the CPU backend; Propagated on OpenCL marches exactly with a warning saying so.
+# accuracy asked for allows it (a ray-march step of at least one grid step, the Draft preset's);
+# OpenCL's propagation gives the CPU backend's.
 def depth_run(**kw):
     proxy = RTEInitialApproximation(scene, ExtinctionArray=["POINTS", "Extinction"],
                                     LightPosition=[12.0, -6.0, 8.0], LightPower=50.0, Backend="CPU", **kw)
@@ -114,14 +114,14 @@ rtetest.check(0.0 < direct_l2 <= 1.25e-2, "Propagated against Exact through the 
               "%.2e" % direct_l2, "(0, 1.25e-2]")
 on_opencl = RTEInitialApproximation(scene, ExtinctionArray=["POINTS", "Extinction"], LightPosition=[12.0, -6.0, 8.0],
                                     LightPower=50.0, Backend="OpenCL", OpticalDepthMethod="Propagated")
-(_, text) = captured(lambda: on_opencl.UpdatePipeline())
+on_opencl.UpdatePipeline()
 d = rtetest.fetch(on_opencl)
 if str(rtetest.field_value(d, "InitialApproximationBackend")).startswith("OpenCL"):
-    rtetest.check(rtetest.field_value(d, "OpticalDepthMethod") == "Exact" and "CPU backend only" in text,
-                  "Propagated asked on OpenCL: marched exactly, with a warning",
-                  (rtetest.field_value(d, "OpticalDepthMethod"),
-                   next((l.strip()[:160] for l in text.splitlines() if "CPU backend only" in l), "(no warning)")),
-                  ("Exact", "warning naming the CPU backend"))
+    fo = rtetest.point_array(d, "DirectFluence")
+    across = float(np.linalg.norm(fo - fp) / np.linalg.norm(fp))
+    rtetest.check(rtetest.field_value(d, "OpticalDepthMethod") == "Propagated" and across <= 1e-5,
+                  "Propagated on OpenCL: the field data, and DirectFluence against the CPU backend's (relative L2)",
+                  (rtetest.field_value(d, "OpticalDepthMethod"), "%.2e" % across), ("Propagated", "<= 1e-5"))
 else:
     print("skip: OpenCL is not available here (Propagated on a GPU backend not checked)")
 

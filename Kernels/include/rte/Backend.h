@@ -41,11 +41,11 @@ const char* MediaGuessName(MediaGuess guess);
 // How InitialApproximation gets the optical depth from each light to each point.
 enum class OpticalDepthMethod
 {
-  Auto = 0,      // Propagated on the CPU backend when rayMarchStep >= 1 (the Draft preset),
-                 // else Exact (RunInitialApproximation)
+  Auto = 0,      // Propagated when rayMarchStep >= 1 (the Draft preset), else Exact
+                 // (RunInitialApproximation)
   Exact = 1,     // a ray march from the light to every point: O(N^(4/3)) for N points
   Propagated = 2 // outward from the light, one short march per point from the points nearer the
-                 // light (rtePropagateOpticalDepth): O(N); the CPU backend only
+                 // light (rtePropagatePointAt, shell by shell): O(N); every backend
 };
 const char* OpticalDepthMethodName(OpticalDepthMethod method);
 

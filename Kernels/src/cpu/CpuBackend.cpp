@@ -655,88 +655,42 @@ public:
   }
 
   // (tau, tauE) of every light at every point of the whole grid, propagated outward from each
-  // light (rtePropagateOpticalDepth): the points in shells of distance from the light of width
-  // RTE_PROPAGATE_BACK - 1 cell diagonals, each stepping back RTE_PROPAGATE_BACK diagonals, so
-  // that a shell's points read only earlier shells' and a shell runs in parallel. Points near the light, and those whose step
-  // back leaves the lattice, march exactly (a short march). Light l's values at
-  // depths[(l * whole points + q) * 2 + {0, 1}].
+  // light (rtePropagatePointAt), shell by shell (PropagationOrder), each shell in parallel.
+  // Light l's values at depths[(l * whole points + q) * 2 + {0, 1}].
   Status PropagatedDepths(const Problem& problem, const std::vector<float>& marchField,
                           float maxStep, std::vector<float>& depths,
                           const ProgressFunction& progress)
   {
     const RteLattice lat = problem.lattice;
-    RteVolume whole;
-    whole.nx = lat.nx;
-    whole.ny = lat.ny;
-    whole.nz = lat.nzGlobal;
-    whole.sx = lat.sx;
-    whole.sy = lat.sy;
-    whole.sz = lat.sz;
-    const std::size_t layer = static_cast<std::size_t>(lat.nx) * lat.ny;
-    const std::size_t points = layer * static_cast<std::size_t>(lat.nzGlobal);
+    const std::size_t points = static_cast<std::size_t>(lat.nx) * lat.ny * lat.nzGlobal;
     const int numLights = static_cast<int>(problem.lights.size());
-    const double diagonal = std::sqrt(double(lat.sx) * lat.sx + double(lat.sy) * lat.sy +
-                                      double(lat.sz) * lat.sz);
-    const double width = (RTE_PROPAGATE_BACK - 1.0) * diagonal;
-    const float spread = RTE_PROPAGATE_SPREAD;
-    // back >= diagonal + width (the 8 points around x' lie in earlier shells), with a margin
-    // for the float arithmetic of the step back
-    const float back = static_cast<float>(1.001 * (diagonal + width));
-    std::vector<std::uint32_t> order;
-    std::vector<std::size_t> start;
+    PropagationOrder po;
     try
     {
       depths.assign(2 * points * static_cast<std::size_t>(numLights), 0.0f);
-      order.resize(points);
     }
     catch (const std::bad_alloc&)
     {
       return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate the propagated optical depths on the host (out of memory)");
     }
-    auto position = [&](std::size_t q) {
-      const std::size_t k = q / layer, r = q - k * layer, j = r / lat.nx, i = r - j * lat.nx;
-      return rteVec3(static_cast<float>(i) * lat.sx, static_cast<float>(j) * lat.sy,
-                     static_cast<float>(k) * lat.sz);
-    };
     for (int l = 0; l < numLights; ++l)
     {
       const RteLight light = problem.lights[l];
+      try
+      {
+        MakePropagationOrder(problem, light, po);
+      }
+      catch (const std::bad_alloc&)
+      {
+        return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate the propagation order on the host (out of memory)");
+      }
       const RteVec3 c = rteVec3(light.x, light.y, light.z);
-      auto shellOf = [&](std::size_t q) {
-        const RteVec3 x = position(q);
-        const double dx = double(x.x) - c.x, dy = double(x.y) - c.y, dz = double(x.z) - c.z;
-        return static_cast<std::size_t>(std::sqrt(dx * dx + dy * dy + dz * dz) / width);
-      };
-      // counting sort of the points by shell
-      std::size_t lo = std::numeric_limits<std::size_t>::max(), hi = 0;
-      for (std::size_t q = 0; q < points; ++q)
-      {
-        const std::size_t s = shellOf(q);
-        lo = std::min(lo, s);
-        hi = std::max(hi, s);
-      }
-      start.assign(hi - lo + 2, 0);
-      for (std::size_t q = 0; q < points; ++q)
-      {
-        ++start[shellOf(q) - lo + 1];
-      }
-      for (std::size_t s = 1; s < start.size(); ++s)
-      {
-        start[s] += start[s - 1];
-      }
-      {
-        std::vector<std::size_t> fill(start.begin(), start.end() - 1);
-        for (std::size_t q = 0; q < points; ++q)
-        {
-          order[fill[shellOf(q) - lo]++] = static_cast<std::uint32_t>(q);
-        }
-      }
       float* d = depths.data() + 2 * points * static_cast<std::size_t>(l);
-      const std::size_t shells = start.size() - 1;
+      const std::size_t shells = po.start.size() - 1;
       const std::size_t report = std::max<std::size_t>(1, shells / 20);
       for (std::size_t s = 0; s < shells; ++s)
       {
-        const std::size_t a = start[s], n = start[s + 1] - a;
+        const std::size_t a = po.start[s], n = po.start[s + 1] - a;
         if (n == 0)
         {
           continue;
@@ -745,16 +699,8 @@ public:
         this->Pool.ParallelFor(n, grain, [&](std::size_t begin, std::size_t end, int) {
           for (std::size_t e = a + begin; e < a + end; ++e)
           {
-            const std::size_t q = order[e];
-            const RteVec3 x = position(q);
-            float tau = 0.0f, tauE = 0.0f;
-            if (!rtePropagateOpticalDepth(marchField.data(), whole, c, x, back, maxStep, spread, d,
-                                          &tau, &tauE))
-            {
-              rteMarchOpticalDepth(marchField.data(), whole, c, x, maxStep, &tau, &tauE);
-            }
-            d[2 * q] = tau;
-            d[2 * q + 1] = tauE;
+            rtePropagatePointAt(po.order[e], po.whole, c, po.back, maxStep, po.spread,
+                                marchField.data(), d);
           }
         });
         if (progress && (s + 1) % report == 0 &&

@@ -44,16 +44,32 @@ constexpr int kBlock = 256;
 
 __global__ void InitialKernel(long count, long offset, RteParams prm, const float* extinction,
                               const float* albedo, const float* anisotropy, const float* march,
-                              const RteLight* lights, const float* phaseTable, float* direct,
-                              float* depth, float* source, float* guess)
+                              const float* depths, const RteLight* lights,
+                              const float* phaseTable, float* direct, float* depth,
+                              float* source, float* guess)
 {
   const long gid = static_cast<long>(blockIdx.x) * blockDim.x + threadIdx.x;
   if (gid >= count)
   {
     return;
   }
-  rteInitialApproximationAt(gid + offset, prm, extinction, albedo, anisotropy, march, 0, lights,
-                            phaseTable, direct, depth, source, guess);
+  rteInitialApproximationAt(gid + offset, prm, extinction, albedo, anisotropy, march, depths,
+                            lights, phaseTable, direct, depth, source, guess);
+}
+
+// One shell of the propagated optical depths (rtePropagatePointAt): the points
+// order[first .. first + count) of the whole grid, for one light (its values at `depths`).
+__global__ void PropagateKernel(long count, long first, const unsigned* order, RteVolume whole,
+                                RteVec3 light, float back, float maxStep, float spread,
+                                const float* march, float* depths)
+{
+  const long gid = static_cast<long>(blockIdx.x) * blockDim.x + threadIdx.x;
+  if (gid >= count)
+  {
+    return;
+  }
+  rtePropagatePointAt(static_cast<RteIndex>(order[first + gid]), whole, light, back, maxStep,
+                      spread, march, depths);
 }
 
 // One thread per point of a row (x), rows of the owned layers in (y, z): no integer division.
@@ -666,6 +682,68 @@ public:
     return CudaCopyBandwidth();
   }
 
+  // (tau, tauE) of every light over the whole grid on the device (PropagateKernel), one launch
+  // per shell of the host-made order (PropagationOrder); light l's at
+  // depths[(l * whole points + q) * 2 + {0, 1}]. Launches on one stream run in order, so each
+  // shell sees the previous ones' values.
+  Status PropagatedDepths(const Problem& problem, const DeviceBuffer& march, float maxStep,
+                          DeviceBuffer& depths, const ProgressFunction& progress)
+  {
+    const RteLattice& lat = problem.lattice;
+    const std::size_t points = static_cast<std::size_t>(lat.nx) * lat.ny * lat.nzGlobal;
+    const int numLights = static_cast<int>(problem.lights.size());
+    Status st = Alloc(depths, 2 * points * numLights * 4, nullptr, "the propagated optical depths");
+    if (!st)
+      return st;
+    PropagationOrder po;
+    DeviceBuffer order;
+    for (int l = 0; l < numLights; ++l)
+    {
+      const RteLight light = problem.lights[l];
+      try
+      {
+        MakePropagationOrder(problem, light, po);
+      }
+      catch (const std::bad_alloc&)
+      {
+        return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate the propagation order on the host (out of memory)");
+      }
+      // the previous light's shells are done before its order is overwritten
+      RTE_CUDA_CHECK(cudaDeviceSynchronize(), "the propagation kernel");
+      if (l == 0)
+        st = Alloc(order, points * 4, po.order.data(), "the propagation order");
+      else
+        RTE_CUDA_CHECK(cudaMemcpy(order.ptr, po.order.data(), points * 4, cudaMemcpyHostToDevice),
+                       "the propagation order");
+      if (!st)
+        return st;
+      float* d = depths.f() + 2 * points * static_cast<std::size_t>(l);
+      const std::size_t shells = po.start.size() - 1;
+      const std::size_t report = std::max<std::size_t>(1, shells / 20);
+      for (std::size_t s = 0; s < shells; ++s)
+      {
+        const long first = static_cast<long>(po.start[s]);
+        const long count = static_cast<long>(po.start[s + 1] - po.start[s]);
+        if (count == 0)
+          continue;
+        PropagateKernel<<<static_cast<unsigned>((count + kBlock - 1) / kBlock), kBlock>>>(count,
+          first, static_cast<const unsigned*>(order.ptr), po.whole,
+          rteVec3(light.x, light.y, light.z), po.back, maxStep, po.spread, march.f(), d);
+        st = LaunchCheck("the propagation kernel");
+        if (!st)
+          return st;
+        if (progress && (s + 1) % report == 0)
+        {
+          RTE_CUDA_CHECK(cudaDeviceSynchronize(), "the propagation kernel");
+          if (!progress(0.8 * (l + static_cast<double>(s + 1) / shells) / numLights))
+            return Status::Error(ErrorCode::Aborted, "InitialApproximation aborted");
+        }
+      }
+    }
+    RTE_CUDA_CHECK(cudaDeviceSynchronize(), "the propagation kernel");
+    return Status::Success();
+  }
+
   Status InitialApproximation(const Problem& problem, const std::vector<float>& marchField,
                               const InitialApproximationOptions& options,
                               InitialApproximationResult& result,
@@ -677,7 +755,7 @@ public:
     RteParams prm = MakeParams(problem, true, options.diffusionGuess,
       static_cast<float>(options.rayMarchStep));
     prm.directOnly = options.directTermOnly ? 1 : 0;
-    DeviceBuffer ext, alb, ani, march, lights, phase, direct, depth, source, guess;
+    DeviceBuffer ext, alb, ani, march, lights, phase, direct, depth, source, guess, depths;
     Status st = Alloc(ext, n * 4, problem.extinction.data(), "the extinction");
     if (st) st = Alloc(alb, n * 4, problem.albedo.data(), "the albedo");
     if (st) st = Alloc(ani, problem.anisotropy.size() * 4, problem.anisotropy.data(), "the anisotropy");
@@ -690,6 +768,16 @@ public:
     if (st) st = Alloc(guess, n * RTE_NUM_DIRS * 4, nullptr, "the media radiance");
     if (!st)
       return st;
+    // Propagated: every light's (tau, tauE) over the whole grid first, shell by shell, in the
+    // first 80 % of the progress; then the per-point bodies read them instead of marching
+    const bool propagated = options.opticalDepth == OpticalDepthMethod::Propagated;
+    const double bodyStart = propagated ? 0.8 : 0.0;
+    if (propagated)
+    {
+      st = this->PropagatedDepths(problem, march, prm.marchStep, depths, progress);
+      if (!st)
+        return st;
+    }
     const std::size_t layer = problem.LayerPoints();
     const int batch = std::max(1, problem.lattice.nz / 10);
     for (int k0 = 0; k0 < problem.lattice.nz; k0 += batch)
@@ -700,13 +788,13 @@ public:
         continue;
       InitialKernel<<<static_cast<unsigned>((count + kBlock - 1) / kBlock), kBlock>>>(count,
         static_cast<long>(k0 * layer), prm, ext.f(), alb.f(), ani.f(), march.f(),
-        static_cast<const RteLight*>(lights.ptr), phase.f(), direct.f(), depth.f(), source.f(),
-        guess.f());
+        propagated ? depths.f() : nullptr, static_cast<const RteLight*>(lights.ptr), phase.f(),
+        direct.f(), depth.f(), source.f(), guess.f());
       st = LaunchCheck("the initial-approximation kernel");
       if (!st)
         return st;
       RTE_CUDA_CHECK(cudaDeviceSynchronize(), "the initial-approximation kernel");
-      if (progress && !progress(static_cast<double>(k1) / problem.lattice.nz))
+      if (progress && !progress(bodyStart + (1.0 - bodyStart) * static_cast<double>(k1) / problem.lattice.nz))
         return Status::Error(ErrorCode::Aborted, "InitialApproximation aborted");
     }
     result.directFluence.resize(n);

@@ -68,7 +68,7 @@ class OpenCLContext
 public:
   ~OpenCLContext()
   {
-    for (cl_kernel k : { this->Initial, this->Iterate, this->MediaView, this->Render })
+    for (cl_kernel k : { this->Initial, this->Propagate, this->Iterate, this->MediaView, this->Render })
     {
       if (k)
         clReleaseKernel(k);
@@ -187,6 +187,8 @@ public:
     }
     this->Initial = clCreateKernel(this->Program, "rteInitialApproximationKernel", &e);
     if (e == CL_SUCCESS)
+      this->Propagate = clCreateKernel(this->Program, "rtePropagateKernel", &e);
+    if (e == CL_SUCCESS)
       this->Iterate = clCreateKernel(this->Program, "rteIterateKernel", &e);
     if (e == CL_SUCCESS)
       this->MediaView = clCreateKernel(this->Program, "rteMediaViewKernel", &e);
@@ -280,7 +282,8 @@ public:
   cl_context Context = nullptr;
   cl_command_queue Queue = nullptr;
   cl_program Program = nullptr;
-  cl_kernel Initial = nullptr, Iterate = nullptr, MediaView = nullptr, Render = nullptr;
+  cl_kernel Initial = nullptr, Propagate = nullptr, Iterate = nullptr, MediaView = nullptr,
+            Render = nullptr;
   std::string Name;
   bool IsCpu = false;
   cl_ulong GlobalMemory = 0, MaxAllocation = 0;
@@ -692,7 +695,7 @@ public:
     RteParams prm = MakeParams(problem, true, options.diffusionGuess,
       static_cast<float>(options.rayMarchStep));
     prm.directOnly = options.directTermOnly ? 1 : 0;
-    Buffer ext, alb, ani, march, lights, phase, direct, depth, source, guess;
+    Buffer ext, alb, ani, march, lights, phase, direct, depth, source, guess, depths;
     Status st = this->CL->Alloc(ext, n * 4, problem.extinction.data(), "the extinction");
     if (st) st = this->CL->Alloc(alb, n * 4, problem.albedo.data(), "the albedo");
     if (st) st = this->CL->Alloc(ani, problem.anisotropy.size() * 4, problem.anisotropy.data(), "the anisotropy");
@@ -705,6 +708,16 @@ public:
     if (st) st = this->CL->Alloc(guess, n * RTE_NUM_DIRS * 4, nullptr, "the media radiance");
     if (!st)
       return st;
+    // Propagated: every light's (tau, tauE) over the whole grid first, shell by shell, in the
+    // first 80 % of the progress; then the per-point bodies read them instead of marching
+    const bool propagated = options.opticalDepth == OpticalDepthMethod::Propagated;
+    const double bodyStart = propagated ? 0.8 : 0.0;
+    if (propagated)
+    {
+      st = this->PropagatedDepths(problem, march, prm.marchStep, depths, progress);
+      if (!st)
+        return st;
+    }
     // in chunks of layers, so that progress is reported and abort honoured between them
     const std::size_t layer = problem.LayerPoints();
     const int batch = std::max(1, problem.lattice.nz / 10);
@@ -721,18 +734,20 @@ public:
       e |= Arg(k, 4, alb.mem);
       e |= Arg(k, 5, ani.mem);
       e |= Arg(k, 6, march.mem);
-      e |= Arg(k, 7, lights.mem);
-      e |= Arg(k, 8, phase.mem);
-      e |= Arg(k, 9, direct.mem);
-      e |= Arg(k, 10, depth.mem);
-      e |= Arg(k, 11, source.mem);
-      e |= Arg(k, 12, guess.mem);
+      // a null buffer (no propagated depths): the kernel marches
+      e |= propagated ? Arg(k, 7, depths.mem) : clSetKernelArg(k, 7, sizeof(cl_mem), nullptr);
+      e |= Arg(k, 8, lights.mem);
+      e |= Arg(k, 9, phase.mem);
+      e |= Arg(k, 10, direct.mem);
+      e |= Arg(k, 11, depth.mem);
+      e |= Arg(k, 12, source.mem);
+      e |= Arg(k, 13, guess.mem);
       if (e != CL_SUCCESS)
         return Status::Error(ErrorCode::BackendError, "setting the initial-approximation kernel's arguments failed");
       st = this->CL->Run1D(k, static_cast<std::size_t>(count), "the initial-approximation kernel");
       if (!st)
         return st;
-      if (progress && !progress(static_cast<double>(k1) / problem.lattice.nz))
+      if (progress && !progress(bodyStart + (1.0 - bodyStart) * static_cast<double>(k1) / problem.lattice.nz))
         return Status::Error(ErrorCode::Aborted, "InitialApproximation aborted");
     }
     result.directFluence.resize(n);
@@ -744,6 +759,80 @@ public:
     if (st) st = this->CL->Read(source, 0, n * RTE_NUM_DIRS * 4, result.source.data.data());
     if (st) st = this->CL->Read(guess, 0, n * RTE_NUM_DIRS * 4, result.mediaRadiance.data.data());
     return st;
+  }
+
+  // (tau, tauE) of every light over the whole grid on the device (rtePropagateKernel), one
+  // launch per shell of the host-made order (PropagationOrder); light l's at
+  // depths[(l * whole points + q) * 2 + {0, 1}]
+  Status PropagatedDepths(const Problem& problem, const Buffer& march, float maxStep,
+                          Buffer& depths, const ProgressFunction& progress)
+  {
+    const RteLattice& lat = problem.lattice;
+    const std::size_t points = static_cast<std::size_t>(lat.nx) * lat.ny * lat.nzGlobal;
+    const int numLights = static_cast<int>(problem.lights.size());
+    Status st = this->CL->Alloc(depths, 2 * points * numLights * 4, nullptr, "the propagated optical depths");
+    if (!st)
+      return st;
+    PropagationOrder po;
+    Buffer order;
+    for (int l = 0; l < numLights; ++l)
+    {
+      const RteLight light = problem.lights[l];
+      try
+      {
+        MakePropagationOrder(problem, light, po);
+      }
+      catch (const std::bad_alloc&)
+      {
+        return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate the propagation order on the host (out of memory)");
+      }
+      // the previous light's shells must be done before the order is overwritten
+      if (l > 0)
+        clFinish(this->CL->Queue);
+      st = l == 0 ? this->CL->Alloc(order, points * 4, po.order.data(), "the propagation order")
+                  : this->CL->Write(order, 0, points * 4, po.order.data());
+      if (!st)
+        return st;
+      const cl_long lightBase = static_cast<cl_long>(2 * points * static_cast<std::size_t>(l));
+      const std::size_t shells = po.start.size() - 1;
+      const std::size_t report = std::max<std::size_t>(1, shells / 20);
+      for (std::size_t s = 0; s < shells; ++s)
+      {
+        const cl_long first = static_cast<cl_long>(po.start[s]);
+        const cl_long count = static_cast<cl_long>(po.start[s + 1] - po.start[s]);
+        if (count == 0)
+          continue;
+        cl_kernel k = this->CL->Propagate;
+        cl_int e = Arg(k, 0, count);
+        e |= Arg(k, 1, first);
+        e |= Arg(k, 2, order.mem);
+        e |= Arg(k, 3, po.whole);
+        e |= Arg(k, 4, light.x);
+        e |= Arg(k, 5, light.y);
+        e |= Arg(k, 6, light.z);
+        e |= Arg(k, 7, po.back);
+        e |= Arg(k, 8, maxStep);
+        e |= Arg(k, 9, po.spread);
+        e |= Arg(k, 10, march.mem);
+        e |= Arg(k, 11, depths.mem);
+        e |= Arg(k, 12, lightBase);
+        if (e != CL_SUCCESS)
+          return Status::Error(ErrorCode::BackendError, "setting the propagation kernel's arguments failed");
+        // shells in order: the queue is in order, so each launch sees the previous ones' values
+        st = this->CL->Enqueue1D(k, static_cast<std::size_t>(count), "the propagation kernel");
+        if (!st)
+          return st;
+        if (progress && (s + 1) % report == 0)
+        {
+          clFinish(this->CL->Queue);
+          if (!progress(0.8 * (l + static_cast<double>(s + 1) / shells) / numLights))
+            return Status::Error(ErrorCode::Aborted, "InitialApproximation aborted");
+        }
+      }
+    }
+    const cl_int e = clFinish(this->CL->Queue);
+    return e == CL_SUCCESS ? Status::Success()
+                           : Status::Error(ErrorCode::BackendError, "the propagation kernel: " + ClError(e));
   }
 
   Status CreateIteration(const Problem& problem, const RadianceField& source,

@@ -7,6 +7,7 @@ __kernel void rteInitialApproximationKernel(long count, long offset, RteParams p
                                             __global const float* albedo,
                                             __global const float* anisotropy,
                                             __global const float* march,
+                                            __global const float* depths,
                                             __global const RteLight* lights,
                                             __constant float* phaseTable,
                                             __global float* direct, __global float* depth,
@@ -17,8 +18,25 @@ __kernel void rteInitialApproximationKernel(long count, long offset, RteParams p
   {
     return;
   }
-  rteInitialApproximationAt(gid + offset, prm, extinction, albedo, anisotropy, march, 0, lights,
-                            phaseTable, direct, depth, source, guess);
+  rteInitialApproximationAt(gid + offset, prm, extinction, albedo, anisotropy, march, depths,
+                            lights, phaseTable, direct, depth, source, guess);
+}
+
+/* One shell of the propagated optical depths (rtePropagatePointAt): the points
+ * order[first .. first + count) of the whole grid, for one light, whose (tau, tauE) start at
+ * depths[lightBase]. */
+__kernel void rtePropagateKernel(long count, long first, __global const uint* order,
+                                 RteVolume whole, float lx, float ly, float lz, float back,
+                                 float maxStep, float spread, __global const float* march,
+                                 __global float* depths, long lightBase)
+{
+  long gid = get_global_id(0);
+  if (gid >= count)
+  {
+    return;
+  }
+  rtePropagatePointAt((RteIndex)order[first + gid], whole, rteVec3(lx, ly, lz), back, maxStep,
+                      spread, march, depths + lightBase);
 }
 
 /* The residual's partial sums: double where the device has it (the host passes

@@ -91,6 +91,30 @@ RTE_FN void rteInitialApproximationAt(RteIndex p, RteParams prm, const RTE_GLOBA
   }
 }
 
+/* The optical depths (tau, tauE) of one light at point q of the whole grid `whole` (storage
+ * index, z from layer 0), propagated from the points nearer the light (rtePropagateOpticalDepth)
+ * or, where that does not apply, marched exactly; written to depths[2q], depths[2q + 1]. The
+ * caller runs the points in the shell order (PropagationOrder, BackendCommon.h). */
+RTE_FN void rtePropagatePointAt(RteIndex q, RteVolume whole, RteVec3 lightPos, float back,
+                                float maxStep, float spread, const RTE_GLOBAL float* march,
+                                RTE_GLOBAL float* depths)
+{
+  RteIndex layer = (RteIndex)whole.nx * (RteIndex)whole.ny;
+  int k = (int)(q / layer);
+  RteIndex r = q - (RteIndex)k * layer;
+  int j = (int)(r / whole.nx);
+  int i = (int)(r - (RteIndex)j * whole.nx);
+  RteVec3 x = rteVec3((float)i * whole.sx, (float)j * whole.sy, (float)k * whole.sz);
+  float tau = 0.0f, tauE = 0.0f;
+  if (!rtePropagateOpticalDepth(march, whole, lightPos, x, back, maxStep, spread, depths, &tau,
+                                &tauE))
+  {
+    rteMarchOpticalDepth(march, whole, lightPos, x, maxStep, &tau, &tauE);
+  }
+  depths[2 * q] = tau;
+  depths[2 * q + 1] = tauE;
+}
+
 /* One Jacobi update of point (i,j,k) (owned): read the upstream neighbours and the point's own
  * previous radiance from `cur`, write `next`; accumulates the L1 change and magnitude. */
 RTE_FN void rteIteratePointAt(int i, int j, int k, RteParams prm, const RTE_GLOBAL float* cur,
