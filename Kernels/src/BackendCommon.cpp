@@ -56,6 +56,54 @@ void MakePropagationOrder(const Problem& problem, const RteLight& light, Propaga
     out.order[fill[shellOf(q) - lo]++] = static_cast<std::uint32_t>(q);
 }
 
+Status RunPropagation(const Problem& problem, const ProgressFunction& progress,
+                      const std::function<Status(int, const PropagationOrder&)>& order,
+                      const std::function<Status(int, const PropagationOrder&, std::size_t,
+                                                 std::size_t)>& shell,
+                      const std::function<Status()>& wait)
+{
+  const int numLights = static_cast<int>(problem.lights.size());
+  PropagationOrder po;
+  for (int l = 0; l < numLights; ++l)
+  {
+    Status st = wait(); // the previous light's shells read the order about to be replaced
+    if (!st)
+      return st;
+    try
+    {
+      MakePropagationOrder(problem, problem.lights[l], po);
+    }
+    catch (const std::bad_alloc&)
+    {
+      return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate the propagation order on the host (out of memory)");
+    }
+    st = order(l, po);
+    if (!st)
+      return st;
+    const std::size_t shells = po.start.size() - 1;
+    const std::size_t report = std::max<std::size_t>(1, shells / 20);
+    for (std::size_t s = 0; s < shells; ++s)
+    {
+      const std::size_t first = po.start[s], count = po.start[s + 1] - first;
+      if (count > 0)
+      {
+        st = shell(l, po, first, count);
+        if (!st)
+          return st;
+      }
+      if (progress && (s + 1) % report == 0)
+      {
+        st = wait();
+        if (!st)
+          return st;
+        if (!progress(0.8 * (l + static_cast<double>(s + 1) / shells) / numLights))
+          return Status::Error(ErrorCode::Aborted, "InitialApproximation aborted");
+      }
+    }
+  }
+  return wait();
+}
+
 RteParams MakeParams(const Problem& problem, bool midpoint, bool diffusionGuess, float marchStep)
 {
   RteParams prm;

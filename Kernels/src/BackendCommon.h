@@ -8,6 +8,7 @@
 #include "rte/Problem.h"
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -31,6 +32,19 @@ struct PropagationOrder
 // Fills `out` for light `light` of `problem`'s whole grid (at most 2^32 - 1 points, which
 // RunInitialApproximation checks). Throws std::bad_alloc when the host is out of memory.
 void MakePropagationOrder(const Problem& problem, const RteLight& light, PropagationOrder& out);
+
+// The propagation's host loop, the same for every backend: for each light, its order
+// (MakePropagationOrder), then `order(l, po)` (a GPU backend uploads it), then `shell(l, po,
+// first, count)` for each non-empty shell in order (the backend runs
+// rtePropagatePointAt on order[first .. first + count)), with `wait()` before progress is
+// reported (every 1/20 of a light's shells, in [0, 0.8] of the stage) and before the next
+// light's order. Returns the first failure, OutOfMemory when the order cannot be allocated, or
+// Aborted when progress asks to stop.
+Status RunPropagation(const Problem& problem, const ProgressFunction& progress,
+                      const std::function<Status(int, const PropagationOrder&)>& order,
+                      const std::function<Status(int, const PropagationOrder&, std::size_t,
+                                                 std::size_t)>& shell,
+                      const std::function<Status()>& wait);
 
 // The scalars of Physics.h's per-point bodies for a problem.
 RteParams MakeParams(const Problem& problem, bool midpoint, bool diffusionGuess,

@@ -655,62 +655,39 @@ public:
   }
 
   // (tau, tauE) of every light at every point of the whole grid, propagated outward from each
-  // light (rtePropagatePointAt), shell by shell (PropagationOrder), each shell in parallel.
-  // Light l's values at depths[(l * whole points + q) * 2 + {0, 1}].
+  // light (RunPropagation), a shell's points in the pool's threads. Light l's values at
+  // depths[(l * whole points + q) * 2 + {0, 1}].
   Status PropagatedDepths(const Problem& problem, const std::vector<float>& marchField,
                           float maxStep, std::vector<float>& depths,
                           const ProgressFunction& progress)
   {
     const RteLattice lat = problem.lattice;
     const std::size_t points = static_cast<std::size_t>(lat.nx) * lat.ny * lat.nzGlobal;
-    const int numLights = static_cast<int>(problem.lights.size());
-    PropagationOrder po;
     try
     {
-      depths.assign(2 * points * static_cast<std::size_t>(numLights), 0.0f);
+      depths.assign(2 * points * problem.lights.size(), 0.0f);
     }
     catch (const std::bad_alloc&)
     {
       return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate the propagated optical depths on the host (out of memory)");
     }
-    for (int l = 0; l < numLights; ++l)
-    {
+    auto shell = [&](int l, const PropagationOrder& po, std::size_t first, std::size_t count) {
       const RteLight light = problem.lights[l];
-      try
-      {
-        MakePropagationOrder(problem, light, po);
-      }
-      catch (const std::bad_alloc&)
-      {
-        return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate the propagation order on the host (out of memory)");
-      }
       const RteVec3 c = rteVec3(light.x, light.y, light.z);
       float* d = depths.data() + 2 * points * static_cast<std::size_t>(l);
-      const std::size_t shells = po.start.size() - 1;
-      const std::size_t report = std::max<std::size_t>(1, shells / 20);
-      for (std::size_t s = 0; s < shells; ++s)
-      {
-        const std::size_t a = po.start[s], n = po.start[s + 1] - a;
-        if (n == 0)
+      const std::size_t grain = std::max<std::size_t>(64, count / (4 * this->Pool.Size()) + 1);
+      this->Pool.ParallelFor(count, grain, [&](std::size_t begin, std::size_t end, int) {
+        for (std::size_t e = first + begin; e < first + end; ++e)
         {
-          continue;
+          rtePropagatePointAt(po.order[e], po.whole, c, po.back, maxStep, po.spread,
+                              marchField.data(), d);
         }
-        const std::size_t grain = std::max<std::size_t>(64, n / (4 * this->Pool.Size()) + 1);
-        this->Pool.ParallelFor(n, grain, [&](std::size_t begin, std::size_t end, int) {
-          for (std::size_t e = a + begin; e < a + end; ++e)
-          {
-            rtePropagatePointAt(po.order[e], po.whole, c, po.back, maxStep, po.spread,
-                                marchField.data(), d);
-          }
-        });
-        if (progress && (s + 1) % report == 0 &&
-            !progress(0.8 * (l + static_cast<double>(s + 1) / shells) / numLights))
-        {
-          return Status::Error(ErrorCode::Aborted, "InitialApproximation aborted");
-        }
-      }
-    }
-    return Status::Success();
+      });
+      return Status::Success();
+    };
+    return RunPropagation(problem, progress,
+                          [](int, const PropagationOrder&) { return Status::Success(); }, shell,
+                          [] { return Status::Success(); });
   }
 
   Status CreateIteration(const Problem& problem, const RadianceField& source,

@@ -682,66 +682,39 @@ public:
     return CudaCopyBandwidth();
   }
 
-  // (tau, tauE) of every light over the whole grid on the device (PropagateKernel), one launch
-  // per shell of the host-made order (PropagationOrder); light l's at
-  // depths[(l * whole points + q) * 2 + {0, 1}]. Launches on one stream run in order, so each
-  // shell sees the previous ones' values.
+  // (tau, tauE) of every light over the whole grid on the device (RunPropagation: one
+  // PropagateKernel launch per shell; launches on one stream run in order); light l's at
+  // depths[(l * whole points + q) * 2 + {0, 1}]
   Status PropagatedDepths(const Problem& problem, const DeviceBuffer& march, float maxStep,
                           DeviceBuffer& depths, const ProgressFunction& progress)
   {
     const RteLattice& lat = problem.lattice;
     const std::size_t points = static_cast<std::size_t>(lat.nx) * lat.ny * lat.nzGlobal;
-    const int numLights = static_cast<int>(problem.lights.size());
-    Status st = Alloc(depths, 2 * points * numLights * 4, nullptr, "the propagated optical depths");
+    Status st = Alloc(depths, 2 * points * problem.lights.size() * 4, nullptr,
+                      "the propagated optical depths");
     if (!st)
       return st;
-    PropagationOrder po;
     DeviceBuffer order;
-    for (int l = 0; l < numLights; ++l)
-    {
-      const RteLight light = problem.lights[l];
-      try
-      {
-        MakePropagationOrder(problem, light, po);
-      }
-      catch (const std::bad_alloc&)
-      {
-        return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate the propagation order on the host (out of memory)");
-      }
-      // the previous light's shells are done before its order is overwritten
-      RTE_CUDA_CHECK(cudaDeviceSynchronize(), "the propagation kernel");
+    auto upload = [&](int l, const PropagationOrder& po) -> Status {
       if (l == 0)
-        st = Alloc(order, points * 4, po.order.data(), "the propagation order");
-      else
-        RTE_CUDA_CHECK(cudaMemcpy(order.ptr, po.order.data(), points * 4, cudaMemcpyHostToDevice),
-                       "the propagation order");
-      if (!st)
-        return st;
+        return Alloc(order, points * 4, po.order.data(), "the propagation order");
+      RTE_CUDA_CHECK(cudaMemcpy(order.ptr, po.order.data(), points * 4, cudaMemcpyHostToDevice),
+                     "the propagation order");
+      return Status::Success();
+    };
+    auto shell = [&](int l, const PropagationOrder& po, std::size_t first, std::size_t count) {
+      const RteLight light = problem.lights[l];
       float* d = depths.f() + 2 * points * static_cast<std::size_t>(l);
-      const std::size_t shells = po.start.size() - 1;
-      const std::size_t report = std::max<std::size_t>(1, shells / 20);
-      for (std::size_t s = 0; s < shells; ++s)
-      {
-        const long first = static_cast<long>(po.start[s]);
-        const long count = static_cast<long>(po.start[s + 1] - po.start[s]);
-        if (count == 0)
-          continue;
-        PropagateKernel<<<static_cast<unsigned>((count + kBlock - 1) / kBlock), kBlock>>>(count,
-          first, static_cast<const unsigned*>(order.ptr), po.whole,
-          rteVec3(light.x, light.y, light.z), po.back, maxStep, po.spread, march.f(), d);
-        st = LaunchCheck("the propagation kernel");
-        if (!st)
-          return st;
-        if (progress && (s + 1) % report == 0)
-        {
-          RTE_CUDA_CHECK(cudaDeviceSynchronize(), "the propagation kernel");
-          if (!progress(0.8 * (l + static_cast<double>(s + 1) / shells) / numLights))
-            return Status::Error(ErrorCode::Aborted, "InitialApproximation aborted");
-        }
-      }
-    }
-    RTE_CUDA_CHECK(cudaDeviceSynchronize(), "the propagation kernel");
-    return Status::Success();
+      PropagateKernel<<<static_cast<unsigned>((count + kBlock - 1) / kBlock), kBlock>>>(
+        static_cast<long>(count), static_cast<long>(first), static_cast<const unsigned*>(order.ptr),
+        po.whole, rteVec3(light.x, light.y, light.z), po.back, maxStep, po.spread, march.f(), d);
+      return LaunchCheck("the propagation kernel");
+    };
+    auto wait = [&]() -> Status {
+      RTE_CUDA_CHECK(cudaDeviceSynchronize(), "the propagation kernel");
+      return Status::Success();
+    };
+    return RunPropagation(problem, progress, upload, shell, wait);
   }
 
   Status InitialApproximation(const Problem& problem, const std::vector<float>& marchField,

@@ -761,78 +761,50 @@ public:
     return st;
   }
 
-  // (tau, tauE) of every light over the whole grid on the device (rtePropagateKernel), one
-  // launch per shell of the host-made order (PropagationOrder); light l's at
+  // (tau, tauE) of every light over the whole grid on the device (RunPropagation: one
+  // rtePropagateKernel launch per shell, in order on the in-order queue); light l's at
   // depths[(l * whole points + q) * 2 + {0, 1}]
   Status PropagatedDepths(const Problem& problem, const Buffer& march, float maxStep,
                           Buffer& depths, const ProgressFunction& progress)
   {
     const RteLattice& lat = problem.lattice;
     const std::size_t points = static_cast<std::size_t>(lat.nx) * lat.ny * lat.nzGlobal;
-    const int numLights = static_cast<int>(problem.lights.size());
-    Status st = this->CL->Alloc(depths, 2 * points * numLights * 4, nullptr, "the propagated optical depths");
+    Status st = this->CL->Alloc(depths, 2 * points * problem.lights.size() * 4, nullptr,
+                                "the propagated optical depths");
     if (!st)
       return st;
-    PropagationOrder po;
     Buffer order;
-    for (int l = 0; l < numLights; ++l)
-    {
+    auto upload = [&](int l, const PropagationOrder& po) {
+      return l == 0 ? this->CL->Alloc(order, points * 4, po.order.data(), "the propagation order")
+                    : this->CL->Write(order, 0, points * 4, po.order.data());
+    };
+    auto shell = [&](int l, const PropagationOrder& po, std::size_t first, std::size_t count) {
       const RteLight light = problem.lights[l];
-      try
-      {
-        MakePropagationOrder(problem, light, po);
-      }
-      catch (const std::bad_alloc&)
-      {
-        return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate the propagation order on the host (out of memory)");
-      }
-      // the previous light's shells must be done before the order is overwritten
-      if (l > 0)
-        clFinish(this->CL->Queue);
-      st = l == 0 ? this->CL->Alloc(order, points * 4, po.order.data(), "the propagation order")
-                  : this->CL->Write(order, 0, points * 4, po.order.data());
-      if (!st)
-        return st;
       const cl_long lightBase = static_cast<cl_long>(2 * points * static_cast<std::size_t>(l));
-      const std::size_t shells = po.start.size() - 1;
-      const std::size_t report = std::max<std::size_t>(1, shells / 20);
-      for (std::size_t s = 0; s < shells; ++s)
-      {
-        const cl_long first = static_cast<cl_long>(po.start[s]);
-        const cl_long count = static_cast<cl_long>(po.start[s + 1] - po.start[s]);
-        if (count == 0)
-          continue;
-        cl_kernel k = this->CL->Propagate;
-        cl_int e = Arg(k, 0, count);
-        e |= Arg(k, 1, first);
-        e |= Arg(k, 2, order.mem);
-        e |= Arg(k, 3, po.whole);
-        e |= Arg(k, 4, light.x);
-        e |= Arg(k, 5, light.y);
-        e |= Arg(k, 6, light.z);
-        e |= Arg(k, 7, po.back);
-        e |= Arg(k, 8, maxStep);
-        e |= Arg(k, 9, po.spread);
-        e |= Arg(k, 10, march.mem);
-        e |= Arg(k, 11, depths.mem);
-        e |= Arg(k, 12, lightBase);
-        if (e != CL_SUCCESS)
-          return Status::Error(ErrorCode::BackendError, "setting the propagation kernel's arguments failed");
-        // shells in order: the queue is in order, so each launch sees the previous ones' values
-        st = this->CL->Enqueue1D(k, static_cast<std::size_t>(count), "the propagation kernel");
-        if (!st)
-          return st;
-        if (progress && (s + 1) % report == 0)
-        {
-          clFinish(this->CL->Queue);
-          if (!progress(0.8 * (l + static_cast<double>(s + 1) / shells) / numLights))
-            return Status::Error(ErrorCode::Aborted, "InitialApproximation aborted");
-        }
-      }
-    }
-    const cl_int e = clFinish(this->CL->Queue);
-    return e == CL_SUCCESS ? Status::Success()
-                           : Status::Error(ErrorCode::BackendError, "the propagation kernel: " + ClError(e));
+      cl_kernel k = this->CL->Propagate;
+      cl_int e = Arg(k, 0, static_cast<cl_long>(count));
+      e |= Arg(k, 1, static_cast<cl_long>(first));
+      e |= Arg(k, 2, order.mem);
+      e |= Arg(k, 3, po.whole);
+      e |= Arg(k, 4, light.x);
+      e |= Arg(k, 5, light.y);
+      e |= Arg(k, 6, light.z);
+      e |= Arg(k, 7, po.back);
+      e |= Arg(k, 8, maxStep);
+      e |= Arg(k, 9, po.spread);
+      e |= Arg(k, 10, march.mem);
+      e |= Arg(k, 11, depths.mem);
+      e |= Arg(k, 12, lightBase);
+      if (e != CL_SUCCESS)
+        return Status::Error(ErrorCode::BackendError, "setting the propagation kernel's arguments failed");
+      return this->CL->Enqueue1D(k, count, "the propagation kernel");
+    };
+    auto wait = [&] {
+      const cl_int e = clFinish(this->CL->Queue);
+      return e == CL_SUCCESS ? Status::Success()
+                             : Status::Error(ErrorCode::BackendError, "the propagation kernel: " + ClError(e));
+    };
+    return RunPropagation(problem, progress, upload, shell, wait);
   }
 
   Status CreateIteration(const Problem& problem, const RadianceField& source,
