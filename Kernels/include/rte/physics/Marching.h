@@ -204,6 +204,16 @@ RTE_FN void rteMarchOpticalDepth(const RTE_GLOBAL float* extinction2, RteVolume 
   *tauE = sumE * ds;
 }
 
+/* How far the propagation steps back (cell diagonals), and the difference in optical depth
+ * across the 8 points around x' above which it marches exactly instead (a shadow's edge, which
+ * the interpolation would smear). Chosen against the exact march on the 64x64x32 cloud
+ * (Kernels.OpticalDepth, docs/Accuracy.md): without the spread test the direct fluence's error
+ * was 1.9 %, 1.3 % and 0.85 % stepping back 1.5, 3 and 5 diagonals, and the 128x128x64 cloud's
+ * propagation took 1.4x as long at 5 as at 3; a spread of 0.05-1 sent 20-73 % of the cloud's
+ * points to the exact march, 3 about 6 %. */
+#define RTE_PROPAGATE_BACK 5.0f
+#define RTE_PROPAGATE_SPREAD 3.0f
+
 /* Optical depths propagated outward from the light (short characteristics; InitialApproximation's
  * OpticalDepthMethod = Propagated): from the lattice point x step back a length `back` towards
  * the light to x', and take tau(x) = tau(x') + the march from x' to x (the same midpoint rule as
@@ -214,13 +224,6 @@ RTE_FN void rteMarchOpticalDepth(const RTE_GLOBAL float* extinction2, RteVolume 
  * tauE alone, where x is within `back` + 2 cell diagonals of the light (the corners' distances
  * divide) or x' lies outside the lattice points' box:
  * there the caller marches exactly (a short march: the segment leaves the box within `back`). */
-/* How far the propagation steps back (cell diagonals), and the difference in optical depth
- * across the 8 points around x' above which it marches exactly instead (a shadow's edge, which
- * the interpolation would smear). Measured against the exact march (Kernels.OpticalDepth,
- * docs/Accuracy.md): 5 diagonals gave half the error of 1.5 for 1.5x the time. */
-#define RTE_PROPAGATE_BACK 5.0f
-#define RTE_PROPAGATE_SPREAD 3.0f
-
 RTE_FN int rtePropagateOpticalDepth(const RTE_GLOBAL float* extinction2, RteVolume vol,
                                     RteVec3 lightPos, RteVec3 x, float back, float maxStep,
                                     float spread, const RTE_GLOBAL float* depths, float* tau,
@@ -342,6 +345,18 @@ RTE_FN float rteCellBallRadius(float sx, float sy, float sz)
   return RTE_POW(3.0f * sx * sy * sz / (4.0f * RTE_PI), 1.0f / 3.0f);
 }
 
+/* The direct fluence at the lattice point p: light.intensity e^-tau / r^2, at the light itself
+ * the mean of 1/r^2 over the cell's ball (finite). */
+RTE_FN float rteDirectFluencePoint(RteVec3 p, RteLight light, float tau, float sx, float sy,
+                                   float sz)
+{
+  float r = rteLength(rteSub(p, rteVec3(light.x, light.y, light.z)));
+  float ballRadius = rteCellBallRadius(sx, sy, sz);
+  float invR2 = r > 1.0e-6f * ballRadius ? 1.0f / (r * r)
+                                         : rteInverseSquareBallAverage(r, ballRadius);
+  return light.intensity * RTE_EXP(-tau) * invR2;
+}
+
 /* ------------------------------------------------------------------ initial approximation
  * Contribution of one light to one lattice point p (section 2 of the paper):
  *  - direct fluence phi_d = Phi0 e^-tau / r^2 (eq. 7; the point value);
@@ -356,18 +371,6 @@ RTE_FN float rteCellBallRadius(float sx, float sy, float sz)
  *    the exact media radiance always exceeds (the fallback where diffusion fails).
  * `source` and `guess` are accumulated (superposition of lights); the direct fluence is
  * returned. */
-/* The direct fluence at the lattice point p: light.intensity e^-tau / r^2, at the light itself
- * the mean of 1/r^2 over the cell's ball (finite). */
-RTE_FN float rteDirectFluencePoint(RteVec3 p, RteLight light, float tau, float sx, float sy,
-                                   float sz)
-{
-  float r = rteLength(rteSub(p, rteVec3(light.x, light.y, light.z)));
-  float ballRadius = rteCellBallRadius(sx, sy, sz);
-  float invR2 = r > 1.0e-6f * ballRadius ? 1.0f / (r * r)
-                                         : rteInverseSquareBallAverage(r, ballRadius);
-  return light.intensity * RTE_EXP(-tau) * invR2;
-}
-
 RTE_FN float rteInitialApproximationPoint(RteVec3 p, float sigmaT, float albedo, float g,
                                           RteLight light, float tau, float tauE,
                                           float sx, float sy, float sz,
