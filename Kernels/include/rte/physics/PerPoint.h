@@ -27,8 +27,9 @@ RTE_FN void rteStorageIndex(RteIndex p, RteLattice lat, int* i, int* j, int* k)
 /* InitialApproximation at point p: ray march every light through the whole grid's march field
  * ((sigma_t, sigma_e) interleaved), then the direct fluence, optical depths, source and guess.
  * `depths` (may be 0): (tau, tauE) of each light at every point of the whole grid, computed
- * beforehand (rtePropagateOpticalDepth; light l's at (l * whole points + q) * 2), used instead of
- * the march. */
+ * beforehand (rtePropagatePointAt; light l's at (l * whole points + q) * 2), used instead of
+ * the march. prm.directOnly: only the direct fluence and the optical depths (the source and the
+ * guess stay 0: RunInitialApproximation replaces them). */
 RTE_FN void rteInitialApproximationAt(RteIndex p, RteParams prm, const RTE_GLOBAL float* extinction,
                                       const RTE_GLOBAL float* albedo,
                                       const RTE_GLOBAL float* anisotropy,
