@@ -15,12 +15,7 @@ namespace rte
 void MakePropagationOrder(const Problem& problem, const RteLight& light, PropagationOrder& out)
 {
   const RteLattice& lat = problem.lattice;
-  out.whole.nx = lat.nx;
-  out.whole.ny = lat.ny;
-  out.whole.nz = lat.nzGlobal;
-  out.whole.sx = lat.sx;
-  out.whole.sy = lat.sy;
-  out.whole.sz = lat.sz;
+  out.whole = rteWholeVolume(lat);
   const std::size_t layer = static_cast<std::size_t>(lat.nx) * lat.ny;
   const std::size_t points = layer * static_cast<std::size_t>(lat.nzGlobal);
   const double diagonal = std::sqrt(double(lat.sx) * lat.sx + double(lat.sy) * lat.sy +

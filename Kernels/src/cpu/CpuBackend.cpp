@@ -8,9 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdint>
 #include <cstring>
-#include <limits>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>

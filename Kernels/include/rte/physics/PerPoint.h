@@ -24,6 +24,20 @@ RTE_FN void rteStorageIndex(RteIndex p, RteLattice lat, int* i, int* j, int* k)
   *i = (int)(r - (RteIndex)(*j) * lat.nx);
 }
 
+/* The whole grid (every z layer, not only the stored ones) of a lattice, as a volume to sample:
+ * what the lights are marched and propagated through. */
+RTE_FN RteVolume rteWholeVolume(RteLattice lat)
+{
+  RteVolume whole;
+  whole.nx = lat.nx;
+  whole.ny = lat.ny;
+  whole.nz = lat.nzGlobal;
+  whole.sx = lat.sx;
+  whole.sy = lat.sy;
+  whole.sz = lat.sz;
+  return whole;
+}
+
 /* InitialApproximation at point p: ray march every light through the whole grid's march field
  * ((sigma_t, sigma_e) interleaved), then the direct fluence, optical depths, source and guess.
  * `depths` (may be 0): (tau, tauE) of each light at every point of the whole grid, computed
@@ -44,13 +58,7 @@ RTE_FN void rteInitialApproximationAt(RteIndex p, RteParams prm, const RTE_GLOBA
   RteIndex n = (RteIndex)lat.nx * (RteIndex)lat.ny * (RteIndex)lat.nz;
   int i, j, k;
   rteStorageIndex(p, lat, &i, &j, &k);
-  RteVolume whole;
-  whole.nx = lat.nx;
-  whole.ny = lat.ny;
-  whole.nz = lat.nzGlobal;
-  whole.sx = lat.sx;
-  whole.sy = lat.sy;
-  whole.sz = lat.sz;
+  RteVolume whole = rteWholeVolume(lat);
   RteVec3 x = rteVec3((float)i * lat.sx, (float)j * lat.sy, (float)(k + lat.kGlobal) * lat.sz);
   float g = prm.uniformAnisotropy ? anisotropy[0] : anisotropy[p];
   float q[RTE_NUM_DIRS], guessHere[RTE_NUM_DIRS];
@@ -220,9 +228,7 @@ RTE_FN RteRenderParams rteMakeRenderParams(RteParams prm, float step, float zOwn
   rp.vol.sy = lat.sy;
   rp.vol.sz = lat.sz;
   rp.zOffset = (float)lat.kGlobal * lat.sz;
-  RteVolume whole = rp.vol;
-  whole.nz = lat.nzGlobal;
-  rteDomainBox(whole, &rp.globalLo, &rp.globalHi);
+  rteDomainBox(rteWholeVolume(lat), &rp.globalLo, &rp.globalHi);
   rp.zOwnedLo = zOwnedLo;
   rp.zOwnedHi = zOwnedHi;
   rp.step = step;
