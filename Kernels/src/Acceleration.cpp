@@ -115,7 +115,7 @@ struct Stencil
   Padded G[RTE_NUM_DIRS / 2];
   Padded diag; // 1 where no correction
   int off[RTE_NUM_DIRS / 2][3];
-  long step[RTE_NUM_DIRS / 2];
+  std::int64_t step[RTE_NUM_DIRS / 2];
   Padded x, b, r;
 
   void Apply(ThreadPool& pool, const float* in, float* out) const
@@ -575,8 +575,8 @@ Status SyntheticAcceleration::Create(const Problem& problem, InScatterQuadrature
   for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
   {
     rteDirectionOffset(2 * m, &F.off[m][0], &F.off[m][1], &F.off[m][2]);
-    F.step[m] = F.off[m][0] + static_cast<long>(F.off[m][1]) * lat.nx +
-      static_cast<long>(F.off[m][2]) * lat.nx * lat.ny;
+    F.step[m] = F.off[m][0] + static_cast<std::int64_t>(F.off[m][1]) * lat.nx +
+      static_cast<std::int64_t>(F.off[m][2]) * lat.nx * lat.ny;
   }
   F.guard = static_cast<std::size_t>(lat.nx) * lat.ny + lat.nx + 1;
   for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)

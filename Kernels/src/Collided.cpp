@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <thread>
 
@@ -34,9 +35,9 @@ struct RatioField
     axis(v, ny, j, fy);
     axis(w, nz, k, fz);
     const int di = nx > 1 ? 1 : 0;
-    const long dj = ny > 1 ? nx : 0;
-    const long dk = nz > 1 ? static_cast<long>(nx) * ny : 0;
-    const long p = (static_cast<long>(k) * ny + j) * nx + i;
+    const std::int64_t dj = ny > 1 ? nx : 0;
+    const std::int64_t dk = nz > 1 ? static_cast<std::int64_t>(nx) * ny : 0;
+    const std::int64_t p = (static_cast<std::int64_t>(k) * ny + j) * nx + i;
     const double* r = ratio.data();
     const double c00 = r[p] + fx * (r[p + di] - r[p]);
     const double c10 = r[p + dj] + fx * (r[p + dj + di] - r[p + dj]);

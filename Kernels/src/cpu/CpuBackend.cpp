@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstring>
 #include <cmath>
 #include <cstdlib>
@@ -81,7 +82,7 @@ struct RowStreams
   const int* endInflow;  // per i: inflow mask from the x ends (i - ox outside the row)
 };
 
-constexpr long kSweepBlock = 16;
+constexpr std::int64_t kSweepBlock = 16;
 // The sweep's tiles (the unit of work of a thread): up to kTilePoints points of a layer (whole
 // rows) by up to kTileLayers layers, fewer where the threads would otherwise lack tiles.
 // Measured on the 2-core VM (BENCHMARKS.md): long runs of consecutive rows a thread are worth
@@ -100,7 +101,7 @@ enum ScatteringMode
 
 // One point: rteTransportUpdate on the gathered values; adds |change| and the sum to ch, mag.
 template <int Mode, bool Inflow, bool Residual>
-__attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, long i, float weight,
+__attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, std::int64_t i, float weight,
                                                       float& ch, float& mag)
 {
   float incoming[RTE_NUM_DIRS], previous[RTE_NUM_DIRS], q[RTE_NUM_DIRS], out[RTE_NUM_DIRS];
@@ -157,12 +158,12 @@ __attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, long 
 
 // kSweepBlock points from `first`; points before countFrom were counted already.
 template <int Mode, bool Inflow, bool Residual>
-__attribute__((always_inline)) inline void SweepBlock(const RowStreams& s, long first,
-                                                      long countFrom, float& ch, float& mag)
+__attribute__((always_inline)) inline void SweepBlock(const RowStreams& s, std::int64_t first,
+                                                      std::int64_t countFrom, float& ch, float& mag)
 {
   float c = 0.0f, m = 0.0f;
 #pragma GCC ivdep
-  for (long q = 0; q < kSweepBlock; ++q)
+  for (std::int64_t q = 0; q < kSweepBlock; ++q)
   {
     SweepPoint<Mode, Inflow, Residual>(s, first + q, first + q >= countFrom ? 1.0f : 0.0f, c, m);
   }
@@ -173,14 +174,14 @@ __attribute__((always_inline)) inline void SweepBlock(const RowStreams& s, long 
 // A whole row of nx points: the blocks that hold an end point (or every block of a row on the
 // lattice's boundary) take the inflow masks into account, the others do not need to.
 template <int Mode, bool Residual>
-__attribute__((always_inline)) inline void SweepRowPoints(const RowStreams& s, long nx,
+__attribute__((always_inline)) inline void SweepRowPoints(const RowStreams& s, std::int64_t nx,
                                                           float& change, float& magnitude)
 {
   float ch = 0.0f, mag = 0.0f;
   if (nx < kSweepBlock)
   {
 #pragma GCC ivdep
-    for (long i = 0; i < nx; ++i)
+    for (std::int64_t i = 0; i < nx; ++i)
     {
       SweepPoint<Mode, true, Residual>(s, i, 1.0f, ch, mag);
     }
@@ -188,7 +189,7 @@ __attribute__((always_inline)) inline void SweepRowPoints(const RowStreams& s, l
   else
   {
     const bool boundaryRow = s.rowInflow != 0;
-    long ib = 0;
+    std::int64_t ib = 0;
     for (; ib + kSweepBlock <= nx; ib += kSweepBlock)
     {
       if (boundaryRow || ib == 0 || ib + kSweepBlock == nx)
@@ -209,7 +210,7 @@ __attribute__((always_inline)) inline void SweepRowPoints(const RowStreams& s, l
 #if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
 __attribute__((target_clones("avx512f", "avx2", "default")))
 #endif
-void SweepRow(const RowStreams& s, int mode, bool residual, long nx, float* change,
+void SweepRow(const RowStreams& s, int mode, bool residual, std::int64_t nx, float* change,
               float* magnitude)
 {
   *change = 0.0f;
@@ -282,7 +283,7 @@ public:
     {
       int ox, oy, oz;
       rteDirectionOffset(d, &ox, &oy, &oz);
-      this->Upstream[d] = ox + static_cast<long>(oy) * lat.nx + static_cast<long>(oz) * lat.nx * lat.ny;
+      this->Upstream[d] = ox + static_cast<std::int64_t>(oy) * lat.nx + static_cast<std::int64_t>(oz) * lat.nx * lat.ny;
       this->Offset[d][0] = ox;
       this->Offset[d][1] = oy;
       this->Offset[d][2] = oz;
@@ -401,10 +402,10 @@ private:
     int bandRows = std::max(1, std::min(lat.ny, kTilePoints / std::max(1, lat.nx)));
     int chunkLayers = kTileLayers;
     auto tiles = [&]() {
-      return static_cast<long>((lat.ny + bandRows - 1) / bandRows) *
+      return static_cast<std::int64_t>((lat.ny + bandRows - 1) / bandRows) *
         ((layers + chunkLayers - 1) / chunkLayers);
     };
-    while (tiles() < static_cast<long>(kTilesPerThread) * workers && (chunkLayers > 1 || bandRows > 1))
+    while (tiles() < static_cast<std::int64_t>(kTilesPerThread) * workers && (chunkLayers > 1 || bandRows > 1))
     {
       if (chunkLayers > 1)
         chunkLayers = (chunkLayers + 1) / 2;
@@ -423,7 +424,7 @@ private:
     }
     this->Pool.ParallelFor(tileCount, 1,
       [&](std::size_t tBegin, std::size_t tEnd, int) {
-        const long n = static_cast<long>(this->Stride);
+        const std::int64_t n = static_cast<std::int64_t>(this->Stride);
         RowStreams st;
         st.phaseTable = this->PhaseTable.data();
         for (int c = 0; c < 5; ++c)
@@ -444,7 +445,7 @@ private:
           {
             for (int j = jBegin; j < jEnd; ++j)
             {
-              const long base = (static_cast<long>(k) * lat.ny + j) * lat.nx;
+              const std::int64_t base = (static_cast<std::int64_t>(k) * lat.ny + j) * lat.nx;
               for (int d = 0; d < RTE_NUM_DIRS; ++d)
               {
                 st.own[d] = cur + d * n + base;
@@ -540,7 +541,7 @@ private:
   const std::vector<float> Extinction, Albedo, Anisotropy;
   const std::vector<float>& PhaseTable;
   std::vector<float> Alpha[3];
-  long Upstream[RTE_NUM_DIRS];
+  std::int64_t Upstream[RTE_NUM_DIRS];
   float UniformKappa[5];
   int Mode;
   int Offset[RTE_NUM_DIRS][3];
@@ -632,7 +633,7 @@ public:
       this->Pool.ParallelFor(RowCount(lat, k0, k1), 1, [&](std::size_t begin, std::size_t end, int) {
         for (std::size_t row = begin; row < end; ++row)
         {
-          const long base = (static_cast<long>(k0) * lat.ny + static_cast<long>(row)) * lat.nx;
+          const std::int64_t base = (static_cast<std::int64_t>(k0) * lat.ny + static_cast<std::int64_t>(row)) * lat.nx;
           for (int i = 0; i < lat.nx; ++i)
           {
             rteInitialApproximationAt(base + i, prm, problem.extinction.data(),
@@ -729,7 +730,7 @@ public:
       this->Pool.ParallelFor(RowCount(lat, 0, lat.nz), 8, [&](std::size_t begin, std::size_t end, int) {
         for (std::size_t row = begin; row < end; ++row)
         {
-          const long base = static_cast<long>(row) * lat.nx;
+          const std::int64_t base = static_cast<std::int64_t>(row) * lat.nx;
           for (int i = 0; i < lat.nx; ++i)
           {
             mediaView[base + i] = rteMediaViewAt(base + i, prm, camera, rad,

@@ -42,13 +42,13 @@ std::string CudaError(cudaError_t e)
 // ---------------------------------------------------------------- kernels
 constexpr int kBlock = 256;
 
-__global__ void InitialKernel(long count, long offset, RteParams prm, const float* extinction,
+__global__ void InitialKernel(long long count, long long offset, RteParams prm, const float* extinction,
                               const float* albedo, const float* anisotropy, const float* march,
                               const float* depths, const RteLight* lights,
                               const float* phaseTable, float* direct, float* depth,
                               float* source, float* guess)
 {
-  const long gid = static_cast<long>(blockIdx.x) * blockDim.x + threadIdx.x;
+  const long long gid = static_cast<long long>(blockIdx.x) * blockDim.x + threadIdx.x;
   if (gid >= count)
   {
     return;
@@ -59,11 +59,11 @@ __global__ void InitialKernel(long count, long offset, RteParams prm, const floa
 
 // One shell of the propagated optical depths (rtePropagatePointAt): the points
 // order[first .. first + count) of the whole grid, for one light (its values at `depths`).
-__global__ void PropagateKernel(long count, long first, const unsigned* order, RteVolume whole,
+__global__ void PropagateKernel(long long count, long long first, const unsigned* order, RteVolume whole,
                                 RteVec3 light, float back, float maxStep, float spread,
                                 const float* march, float* depths)
 {
-  const long gid = static_cast<long>(blockIdx.x) * blockDim.x + threadIdx.x;
+  const long long gid = static_cast<long long>(blockIdx.x) * blockDim.x + threadIdx.x;
   if (gid >= count)
   {
     return;
@@ -117,7 +117,7 @@ __global__ void __launch_bounds__(kBlock) IterateKernel(RteParams prm, const flo
         c += warpChange[w];
         m += warpMagnitude[w];
       }
-      const long b = (static_cast<long>(layerOffset + blockIdx.z) * gridDim.y + blockIdx.y) *
+      const long long b = (static_cast<long long>(layerOffset + blockIdx.z) * gridDim.y + blockIdx.y) *
           gridDim.x + blockIdx.x;
       partials[2 * b] = c;
       partials[2 * b + 1] = m;
@@ -129,11 +129,11 @@ __global__ void __launch_bounds__(kBlock) IterateKernel(RteParams prm, const flo
 // t + kReduceThreads, ... in that order, then a tree over the threads: a fixed order.
 constexpr int kReduceThreads = 1024;
 __global__ void __launch_bounds__(kReduceThreads) ReduceResidualKernel(const double* partials,
-                                                                       long blocks, double* out)
+                                                                       long long blocks, double* out)
 {
   __shared__ double change[kReduceThreads], magnitude[kReduceThreads];
   double c = 0.0, m = 0.0;
-  for (long b = threadIdx.x; b < blocks; b += kReduceThreads)
+  for (long long b = threadIdx.x; b < blocks; b += kReduceThreads)
   {
     c += partials[2 * b];
     m += partials[2 * b + 1];
@@ -157,10 +157,10 @@ __global__ void __launch_bounds__(kReduceThreads) ReduceResidualKernel(const dou
   }
 }
 
-__global__ void MediaViewKernel(long count, RteParams prm, RteCamera cam, const float* radiance,
+__global__ void MediaViewKernel(long long count, RteParams prm, RteCamera cam, const float* radiance,
                                 const float* anisotropy, const float* phaseTable, float* view)
 {
-  const long gid = static_cast<long>(blockIdx.x) * blockDim.x + threadIdx.x;
+  const long long gid = static_cast<long long>(blockIdx.x) * blockDim.x + threadIdx.x;
   if (gid >= count)
   {
     return;
@@ -186,20 +186,20 @@ __global__ void RenderKernel(RteCamera cam, RteRenderParams rp, const float* ext
 // ---------------------------------------------------------------- the synthetic correction
 // One thread per element around rte/SyntheticKernels.h (the V-cycle and CG that launch these:
 // SyntheticAcceleration::CorrectOn).
-__device__ inline long SynIndex()
+__device__ inline long long SynIndex()
 {
-  return static_cast<long>(blockIdx.x) * blockDim.x + threadIdx.x;
+  return static_cast<long long>(blockIdx.x) * blockDim.x + threadIdx.x;
 }
-__global__ void SynSnapshotKernel(long n, long stride, const float* radiance, float* before)
+__global__ void SynSnapshotKernel(long long n, long long stride, const float* radiance, float* before)
 {
-  const long p = SynIndex();
+  const long long p = SynIndex();
   if (p < n)
     before[p] = rteSynMean(p, stride, radiance);
 }
-__global__ void SynMeanChangeKernel(long n, long stride, const float* radiance, const int* aggregate,
+__global__ void SynMeanChangeKernel(long long n, long long stride, const float* radiance, const int* aggregate,
                                     float* before, float* change)
 {
-  const long p = SynIndex();
+  const long long p = SynIndex();
   if (p < n)
     rteSynMeanChangeAt(p, stride, radiance, aggregate, before, change);
 }
@@ -207,60 +207,60 @@ __global__ void SynStencilKernel(RteSynStencil st, const float* __restrict__ G,
                                  const float* __restrict__ diag, const float* __restrict__ in,
                                  float* __restrict__ out)
 {
-  const long p = SynIndex();
+  const long long p = SynIndex();
   if (p < st.n)
     out[p] = rteSynStencilAt(p, st, G, diag, in);
 }
-__global__ void SynRowKernel(long n, const int* rowStart, const int* col, const float* cond,
+__global__ void SynRowKernel(long long n, const int* rowStart, const int* col, const float* cond,
                              const float* diag, const float* in, float* out)
 {
-  const long i = SynIndex();
+  const long long i = SynIndex();
   if (i < n)
     out[i] = rteSynRowAt(i, rowStart, col, cond, diag, in);
 }
-__global__ void SynJacobiKernel(long n, float omega, float* x, const float* b, const float* r,
+__global__ void SynJacobiKernel(long long n, float omega, float* x, const float* b, const float* r,
                                 const float* diag)
 {
-  const long i = SynIndex();
+  const long long i = SynIndex();
   if (i < n)
     rteSynJacobiAt(i, omega, x, b, r, diag);
 }
-__global__ void SynRestrictKernel(long n, const int* memberStart, const int* members, const float* b,
+__global__ void SynRestrictKernel(long long n, const int* memberStart, const int* members, const float* b,
                                   const float* r, float* coarse)
 {
-  const long a = SynIndex();
+  const long long a = SynIndex();
   if (a < n)
     coarse[a] = rteSynRestrictAt(a, memberStart, members, b, r);
 }
-__global__ void SynProlongKernel(long n, const int* aggregate, float* x, const float* coarse)
+__global__ void SynProlongKernel(long long n, const int* aggregate, float* x, const float* coarse)
 {
-  const long i = SynIndex();
+  const long long i = SynIndex();
   if (i < n)
     rteSynProlongAt(i, aggregate, x, coarse);
 }
-__global__ void SynDenseKernel(long n, const float* inverse, const float* b, float* x)
+__global__ void SynDenseKernel(long long n, const float* inverse, const float* b, float* x)
 {
-  const long i = SynIndex();
+  const long long i = SynIndex();
   if (i < n)
     x[i] = rteSynDenseAt(i, n, inverse, b);
 }
-__global__ void SynAxpyKernel(long n, float* y, float a, const float* x)
+__global__ void SynAxpyKernel(long long n, float* y, float a, const float* x)
 {
-  const long i = SynIndex();
+  const long long i = SynIndex();
   if (i < n)
     y[i] += a * x[i];
 }
-__global__ void SynXpayKernel(long n, float* y, const float* x, float b)
+__global__ void SynXpayKernel(long long n, float* y, const float* x, float b)
 {
-  const long i = SynIndex();
+  const long long i = SynIndex();
   if (i < n)
     y[i] = x[i] + b * y[i];
 }
 // partial dot products: a fixed grid strides over the vectors, each block writes its sum
-__global__ void __launch_bounds__(kBlock) SynDotKernel(long n, const float* a, const float* b, float* partials)
+__global__ void __launch_bounds__(kBlock) SynDotKernel(long long n, const float* a, const float* b, float* partials)
 {
   float s = 0.0f;
-  for (long i = SynIndex(); i < n; i += static_cast<long>(gridDim.x) * blockDim.x)
+  for (long long i = SynIndex(); i < n; i += static_cast<long long>(gridDim.x) * blockDim.x)
     s += a[i] * b[i];
   for (int o = 16; o > 0; o >>= 1)
     s += __shfl_down_sync(0xffffffffu, s, o);
@@ -276,10 +276,10 @@ __global__ void __launch_bounds__(kBlock) SynDotKernel(long n, const float* a, c
     partials[blockIdx.x] = t;
   }
 }
-__global__ void SynFinishKernel(long n, long stride, const int* aggregate, const float* x,
+__global__ void SynFinishKernel(long long n, long long stride, const int* aggregate, const float* x,
                                 const float* change, float* before, float* radiance, int nonNegative)
 {
-  const long p = SynIndex();
+  const long long p = SynIndex();
   if (p < n)
     rteSynFinishAt(p, stride, aggregate, x, change, before, radiance, nonNegative);
 }
@@ -365,14 +365,14 @@ public:
 
   Status Snapshot() override
   {
-    const long n = static_cast<long>(this->N(0));
+    const long long n = static_cast<long long>(this->N(0));
     SynSnapshotKernel<<<Blocks(n), kBlock>>>(n, n, this->Radiance.f(), this->Before.f());
     return LaunchCheck("the acceleration's mean radiance");
   }
 
   Status MeanChange() override
   {
-    const long n = static_cast<long>(this->N(0));
+    const long long n = static_cast<long long>(this->N(0));
     SynMeanChangeKernel<<<Blocks(n), kBlock>>>(n, n, this->Radiance.f(), this->Active.i(),
       this->Before.f(), this->Vec(0, SynVec::Change));
     return LaunchCheck("the acceleration's mean change");
@@ -380,7 +380,7 @@ public:
 
   Status Apply(int level, SynVec in, SynVec out) override
   {
-    const long n = static_cast<long>(this->N(level));
+    const long long n = static_cast<long long>(this->N(level));
     if (level == 0)
     {
       SynStencilKernel<<<Blocks(n), kBlock>>>(this->Op->stencil, this->G.f(), this->Diag.f(),
@@ -395,7 +395,7 @@ public:
 
   Status Jacobi(int level, float omega) override
   {
-    const long n = static_cast<long>(this->N(level));
+    const long long n = static_cast<long long>(this->N(level));
     const float* diag = level == 0 ? this->Diag.f() : this->Levels[level]->Diag.f();
     SynJacobiKernel<<<Blocks(n), kBlock>>>(n, omega, this->Vec(level, SynVec::X),
       this->Vec(level, SynVec::B), this->Vec(level, SynVec::R), diag);
@@ -405,7 +405,7 @@ public:
   Status Restrict(int level) override
   {
     const Level& C = *this->Levels[level + 1];
-    const long n = static_cast<long>(C.n);
+    const long long n = static_cast<long long>(C.n);
     SynRestrictKernel<<<Blocks(n), kBlock>>>(n, C.MemberStart.i(), C.Members.i(),
       this->Vec(level, SynVec::B), this->Vec(level, SynVec::R), this->Vec(level + 1, SynVec::B));
     return LaunchCheck("the acceleration's restriction");
@@ -414,7 +414,7 @@ public:
   Status Prolong(int level) override
   {
     const Level& C = *this->Levels[level + 1];
-    const long n = static_cast<long>(this->N(level));
+    const long long n = static_cast<long long>(this->N(level));
     SynProlongKernel<<<Blocks(n), kBlock>>>(n, C.ParentAggregate.i(), this->Vec(level, SynVec::X),
       this->Vec(level + 1, SynVec::X));
     return LaunchCheck("the acceleration's prolongation");
@@ -422,7 +422,7 @@ public:
 
   Status SolveCoarsest(int level) override
   {
-    const long n = static_cast<long>(this->N(level));
+    const long long n = static_cast<long long>(this->N(level));
     SynDenseKernel<<<Blocks(n), kBlock>>>(n, this->Inverse.f(), this->Vec(level, SynVec::B),
       this->Vec(level, SynVec::X));
     return LaunchCheck("the acceleration's coarsest solve");
@@ -443,21 +443,21 @@ public:
 
   Status Axpy(int level, SynVec y, float a, SynVec x) override
   {
-    const long n = static_cast<long>(this->N(level));
+    const long long n = static_cast<long long>(this->N(level));
     SynAxpyKernel<<<Blocks(n), kBlock>>>(n, this->Vec(level, y), a, this->Vec(level, x));
     return LaunchCheck("the acceleration's axpy");
   }
 
   Status Xpay(int level, SynVec y, SynVec x, float b) override
   {
-    const long n = static_cast<long>(this->N(level));
+    const long long n = static_cast<long long>(this->N(level));
     SynXpayKernel<<<Blocks(n), kBlock>>>(n, this->Vec(level, y), this->Vec(level, x), b);
     return LaunchCheck("the acceleration's xpay");
   }
 
   Status Dot(int level, SynVec a, SynVec b, double& out) override
   {
-    const long n = static_cast<long>(this->N(level));
+    const long long n = static_cast<long long>(this->N(level));
     SynDotKernel<<<kDotBlocks, kBlock>>>(n, this->Vec(level, a), this->Vec(level, b), this->Partials.f());
     Status st = LaunchCheck("the acceleration's dot product");
     if (!st)
@@ -473,7 +473,7 @@ public:
 
   Status Finish(bool nonNegative) override
   {
-    const long n = static_cast<long>(this->N(0));
+    const long long n = static_cast<long long>(this->N(0));
     SynFinishKernel<<<Blocks(n), kBlock>>>(n, n, this->Active.i(), this->Vec(0, SynVec::Solution),
       this->Vec(0, SynVec::Change), this->Before.f(), this->Radiance.f(), nonNegative ? 1 : 0);
     return LaunchCheck("the acceleration's correction");
@@ -481,7 +481,7 @@ public:
 
 private:
   static constexpr int kDotBlocks = 264;  // 2 blocks per SM of an H100
-  static unsigned Blocks(long n) { return static_cast<unsigned>((std::max(n, 1L) + kBlock - 1) / kBlock); }
+  static unsigned Blocks(long long n) { return static_cast<unsigned>((std::max(n, 1LL) + kBlock - 1) / kBlock); }
   float* Vec(int level, SynVec v)
   {
     const int i = static_cast<int>(v);
@@ -580,8 +580,8 @@ public:
       std::swap(this->Cur.ptr, this->Next.ptr);
       if (want)
       {
-        const long blocks =
-          owned > 0 && lat.nx > 0 && lat.ny > 0 ? static_cast<long>(this->SweepBlocks()) : 0;
+        const long long blocks =
+          owned > 0 && lat.nx > 0 && lat.ny > 0 ? static_cast<long long>(this->SweepBlocks()) : 0;
         ReduceResidualKernel<<<1, kReduceThreads>>>(
           static_cast<const double*>(this->Partials.ptr), blocks, static_cast<double*>(this->Residual.ptr));
         Status rst = LaunchCheck("the residual reduction");
@@ -706,7 +706,7 @@ public:
       const RteLight light = problem.lights[l];
       float* d = depths.f() + 2 * points * static_cast<std::size_t>(l);
       PropagateKernel<<<static_cast<unsigned>((count + kBlock - 1) / kBlock), kBlock>>>(
-        static_cast<long>(count), static_cast<long>(first), static_cast<const unsigned*>(order.ptr),
+        static_cast<long long>(count), static_cast<long long>(first), static_cast<const unsigned*>(order.ptr),
         po.whole, rteVec3(light.x, light.y, light.z), po.back, maxStep, po.spread, march.f(), d);
       return LaunchCheck("the propagation kernel");
     };
@@ -756,11 +756,11 @@ public:
     for (int k0 = 0; k0 < problem.lattice.nz; k0 += batch)
     {
       const int k1 = std::min(problem.lattice.nz, k0 + batch);
-      const long count = static_cast<long>((k1 - k0) * layer);
+      const long long count = static_cast<long long>((k1 - k0) * layer);
       if (count == 0)
         continue;
       InitialKernel<<<static_cast<unsigned>((count + kBlock - 1) / kBlock), kBlock>>>(count,
-        static_cast<long>(k0 * layer), prm, ext.f(), alb.f(), ani.f(), march.f(),
+        static_cast<long long>(k0 * layer), prm, ext.f(), alb.f(), ani.f(), march.f(),
         propagated ? depths.f() : nullptr, static_cast<const RteLight*>(lights.ptr), phase.f(),
         direct.f(), depth.f(), source.f(), guess.f());
       st = LaunchCheck("the initial-approximation kernel");
@@ -827,7 +827,7 @@ public:
         return st;
       if (n > 0)
       MediaViewKernel<<<static_cast<unsigned>((n + kBlock - 1) / kBlock), kBlock>>>(
-        static_cast<long>(n), prm, camera, rad.f(), ani.f(), phase.f(), view.f());
+        static_cast<long long>(n), prm, camera, rad.f(), ani.f(), phase.f(), view.f());
       st = LaunchCheck("the media-view kernel");
       if (!st)
         return st;
