@@ -35,6 +35,18 @@ add_library(RTE::Kernels ALIAS rteKernels)
 target_include_directories(rteKernels PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(rteKernels PUBLIC Threads::Threads)
+# The CPU backend's threads (rte::ThreadPool's interface): an OpenMP team (OpenMP, the default)
+# or the project's own pool of std::threads (Pool), kept so that the two can be measured against
+# each other (BENCHMARKS.md: the same speed on the 2-core VM) and for a compiler without OpenMP.
+set(RTE_THREADS "OpenMP" CACHE STRING "CPU threading: OpenMP or Pool")
+set_property(CACHE RTE_THREADS PROPERTY STRINGS Pool OpenMP)
+if (RTE_THREADS STREQUAL "OpenMP")
+  find_package(OpenMP REQUIRED COMPONENTS CXX)
+  target_link_libraries(rteKernels PUBLIC OpenMP::OpenMP_CXX)
+  target_compile_definitions(rteKernels PRIVATE RTE_THREADS_OPENMP=1)
+elseif (NOT RTE_THREADS STREQUAL "Pool")
+  message(FATAL_ERROR "RTE_THREADS is '${RTE_THREADS}': use Pool or OpenMP")
+endif ()
 set_target_properties(rteKernels PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_features(rteKernels PUBLIC cxx_std_17)
 if (CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

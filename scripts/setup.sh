@@ -24,6 +24,8 @@ PACKAGES=(
   xvfb xauth
   # the fuzzer (scripts/fuzz.sh): clang with libFuzzer and the sanitizers
   clang libclang-rt-14-dev
+  # OpenMP for clang (the CPU backend's threads; GCC brings its own libgomp)
+  libomp-dev
   # pip, for the optional MCX-CL reference (pmcxcl from PyPI, into .mcx/)
   python3-pip
 )

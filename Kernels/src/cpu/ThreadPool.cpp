@@ -1,9 +1,81 @@
 #include "ThreadPool.h"
 
+#ifdef RTE_THREADS_OPENMP
+#include <omp.h>
+#endif
+
 namespace rte
 {
 
+#ifdef RTE_THREADS_OPENMP
+
 ThreadPool::ThreadPool(int threads)
+  : Threads(threads > 1 ? threads : 1)
+{
+}
+
+ThreadPool::~ThreadPool() = default;
+
+void ThreadPool::RunChunks(int) {}
+void ThreadPool::WorkerLoop(int) {}
+
+void ThreadPool::ParallelFor(std::size_t n, std::size_t grain,
+                             const std::function<void(std::size_t, std::size_t, int)>& fn)
+{
+  if (n == 0)
+  {
+    return;
+  }
+  if (grain == 0)
+  {
+    grain = 1;
+  }
+  const long long chunks = static_cast<long long>((n + grain - 1) / grain);
+  if (this->Threads == 1 || chunks == 1)
+  {
+    for (std::size_t b = 0; b < n; b += grain)
+    {
+      fn(b, b + grain < n ? b + grain : n, 0);
+    }
+    return;
+  }
+  std::exception_ptr error;
+  std::atomic<bool> stop{ false };
+#pragma omp parallel for schedule(dynamic, 1) num_threads(this->Threads)
+  for (long long c = 0; c < chunks; ++c)
+  {
+    if (stop.load(std::memory_order_relaxed))
+    {
+      continue;
+    }
+    const std::size_t begin = static_cast<std::size_t>(c) * grain;
+    const std::size_t end = begin + grain < n ? begin + grain : n;
+    try
+    {
+      fn(begin, end, omp_get_thread_num());
+    }
+    catch (...)
+    {
+#pragma omp critical(rte_thread_pool_error)
+      {
+        if (!error)
+        {
+          error = std::current_exception();
+        }
+      }
+      stop.store(true);
+    }
+  }
+  if (error)
+  {
+    std::rethrow_exception(error);
+  }
+}
+
+#else
+
+ThreadPool::ThreadPool(int threads)
+  : Threads(threads > 1 ? threads : 1)
 {
   for (int t = 1; t < threads; ++t)
   {
@@ -122,5 +194,7 @@ void ThreadPool::ParallelFor(std::size_t n, std::size_t grain,
     std::rethrow_exception(error);
   }
 }
+
+#endif
 
 } // namespace rte

@@ -5,6 +5,10 @@
 // residual of CpuBackend's sweep does). Exception-safe: an exception thrown by a chunk (on any
 // thread) stops the handing out of chunks and is rethrown by ParallelFor on the calling thread
 // once every thread has finished its chunk; the pool stays usable.
+// Built with RTE_THREADS_OPENMP (CMake RTE_THREADS=OpenMP, the default) the interface runs on an
+// OpenMP team (schedule(dynamic, 1) over the same chunks, the same guarantees); RTE_THREADS=Pool
+// builds the project's own pool of std::threads below. Measured the same speed on the 2-core VM
+// (rte_bench, rte_accel_bench; BENCHMARKS.md).
 #pragma once
 
 #include <atomic>
@@ -27,7 +31,7 @@ public:
   ThreadPool(const ThreadPool&) = delete;
   ThreadPool& operator=(const ThreadPool&) = delete;
 
-  int Size() const { return static_cast<int>(this->Workers.size()) + 1; }
+  int Size() const { return this->Threads; }
 
   // Calls fn(begin, end, worker) for chunks of [0, n) of at most `grain` indices, on all
   // threads; worker is in [0, Size()). Returns when every chunk is done.
@@ -38,7 +42,8 @@ private:
   void WorkerLoop(int worker);
   void RunChunks(int worker);
 
-  std::vector<std::thread> Workers;
+  int Threads = 1;
+  std::vector<std::thread> Workers; // empty with RTE_THREADS_OPENMP (OpenMP's own team runs)
   std::mutex Mutex;
   std::condition_variable Wake;
   std::condition_variable Done;
