@@ -34,6 +34,8 @@ namespace rtevtk
 const char* const kMediumExtinction = "MediumExtinction";
 const char* const kMediumAlbedo = "MediumAlbedo";
 const char* const kMediumAnisotropy = "MediumAnisotropy";
+const char* const kTransportExtinction = "TransportExtinction";
+const char* const kTransportAlbedo = "TransportAlbedo";
 const char* const kDirectFluence = "DirectFluence";
 const char* const kOpticalDepth = "OpticalDepth";
 const char* const kSource = "Source";
@@ -426,7 +428,7 @@ bool FindSolutionAssociation(vtkImageData* image, Association& association, std:
 }
 
 bool SceneFromSolution(vtkImageData* image, const int wholeExtent[6], Association association,
-                       rte::Scene& scene, std::string& message)
+                       rte::Scene& scene, std::string& message, bool transportMedium)
 {
   if (!LatticeGeometry(image, wholeExtent, association, scene.grid, message))
   {
@@ -434,6 +436,19 @@ bool SceneFromSolution(vtkImageData* image, const int wholeExtent[6], Associatio
   }
   vtkDataSetAttributes* attr = Attributes(image, association);
   const std::size_t n = LocalPointCount(image, association);
+  if (transportMedium && attr->GetArray(kTransportExtinction))
+  {
+    // InitialApproximation's transport-corrected medium (g 0)
+    if (!ToFloat(attr->GetArray(kTransportExtinction), kTransportExtinction, n,
+          scene.medium.extinction, message) ||
+      !ToFloat(attr->GetArray(kTransportAlbedo), kTransportAlbedo, n, scene.medium.albedo, message))
+    {
+      return false;
+    }
+    scene.medium.anisotropy.assign(n, 0.0f);
+    scene.medium.firstLayer = LocalSlab(image, wholeExtent, association).zBegin;
+    return ReadLights(image->GetFieldData(), scene.lights, message);
+  }
   if (!ToFloat(attr->GetArray(kMediumExtinction), kMediumExtinction, n,
         scene.medium.extinction, message) ||
     !ToFloat(attr->GetArray(kMediumAlbedo), kMediumAlbedo, n, scene.medium.albedo, message) ||

@@ -27,6 +27,9 @@ namespace rtevtk
 extern const char* const kMediumExtinction; // sigma_t as solved (1/world unit)
 extern const char* const kMediumAlbedo;
 extern const char* const kMediumAnisotropy;
+// the transport-corrected medium (InitialApproximation's TransportCorrection; g 0 there)
+extern const char* const kTransportExtinction;
+extern const char* const kTransportAlbedo;
 extern const char* const kDirectFluence;
 extern const char* const kOpticalDepth;  // one component per light
 extern const char* const kSource;        // 12 components: Q
@@ -88,9 +91,11 @@ bool ReadLights(vtkFieldData* fd, std::vector<rte::PointLight>& lights, std::str
 bool FindSolutionAssociation(vtkImageData* image, Association& association,
                              std::string& message);
 
-// Rebuild the solver scene from the arrays InitialApproximation wrote.
+// Rebuild the solver scene from the arrays InitialApproximation wrote. With `transportMedium`
+// (FCCIteration) the transport-corrected medium where InitialApproximation wrote one, else the
+// medium as given (the render's: the real phase function).
 bool SceneFromSolution(vtkImageData* image, const int wholeExtent[6], Association association,
-                       rte::Scene& scene, std::string& message);
+                       rte::Scene& scene, std::string& message, bool transportMedium = false);
 
 // The array a filter reads when its array property names none (for example a Python script
 // that creates the filter before its input has been updated): the first of `names` found in

@@ -182,7 +182,8 @@ struct vtkRTEFCCIteration::Run
     vtkInformation* inInfo = this->InputVector[0]->GetInformationObject(0);
     vtkInformation* outInfo = this->OutputVector->GetInformationObject(0);
     if (!rtevtk::PrepareSolution(inInfo, outInfo, this->Output, F->Backend, this->Slab,
-          this->Assoc, this->Scene, this->Problem, this->Backend, this->BackendNote, this->Message))
+          this->Assoc, this->Scene, this->Problem, this->Backend, this->BackendNote, this->Message,
+          /*transportMedium=*/true))
       return false;
     this->Scale = this->Problem.FluenceScale();
     this->N = this->Problem.StoredPoints();

@@ -383,6 +383,8 @@ struct vtkRTEInitialApproximation::Run
   rte::AccuracyPreset Preset;
   rte::EffectsDecision Effects;
   double MultipleEstimate = -1.0;
+  bool Corrected = false; // the transport correction was applied
+  rte::Medium RealMedium;  // the medium before it (when Corrected)
   rte::Problem Problem;
   std::unique_ptr<rte::Backend> Backend;
   std::string BackendNote;
@@ -510,7 +512,51 @@ struct vtkRTEInitialApproximation::Run
     return true;
   }
 
-  // 1c. the normalised problem of this rank's slab, and the backend
+  // 1c. the TransportCorrection property (checked with the other inputs, before any rank
+  // enters a collective step)
+  bool CheckTransportCorrection()
+  {
+    if (F->TransportCorrection < 0 || F->TransportCorrection > 2)
+    {
+      this->Message = "TransportCorrection is " + std::to_string(F->TransportCorrection) +
+        ": it must be 0 (Auto), 1 (Off) or 2 (On)";
+      return false;
+    }
+    return true;
+  }
+
+  // 1c'. the transport correction of forward-scattering media (rte/Problem.h), decided alike on
+  // every rank (collective: the largest g over all ranks); the real medium is kept for the
+  // output's Medium* arrays, which the render uses with the real phase function
+  void ApplyTransportCorrection()
+  {
+    const double gMax = rte::MaxForwardAnisotropy(this->Scene.medium);
+    const bool strongHere = gMax >= rte::kTransportCorrectionAnisotropy;
+    const bool forwardHere = gMax > 0.0;
+    const bool strong = !rtevtk::AgreeAll(this->Slab.parallel, !strongHere);
+    const bool forward = !rtevtk::AgreeAll(this->Slab.parallel, !forwardHere);
+    this->Corrected = forward &&
+      (F->TransportCorrection == 2 ||
+        (F->TransportCorrection == 0 && this->Effects.mediaTerm && strong));
+    if (this->Corrected)
+    {
+      this->RealMedium = this->Scene.medium;
+      rte::ApplyTransportCorrection(this->Scene.medium);
+      this->Effects.notes.push_back(std::string("transport correction") +
+        (F->TransportCorrection == 2 ? " (On)" : "") +
+        ": forward scattering (g > 0) iterated as sigma_t (1 - a g), albedo a (1 - g) / (1 - a g), "
+        "g 0; the forward part stays on the direct beam (DirectFluence, OpticalDepth), the render "
+        "scatters it with the real g");
+    }
+    else if (forward && F->TransportCorrection == 0)
+      this->Effects.notes.push_back(this->Effects.mediaTerm
+          ? "no transport correction: g is below " + rtevtk::Num(rte::kTransportCorrectionAnisotropy) +
+            " everywhere (TransportCorrection On corrects it anyway; docs/Accuracy.md)"
+          : std::string("no transport correction: no media term (the render scatters the direct "
+                        "light once with the real g)"));
+  }
+
+  // 1d. the normalised problem of this rank's slab, and the backend
   bool MakeProblemAndBackend()
   {
     rte::Status st = rte::MakeProblem(this->Scene, this->Slab.owned, this->Problem);
@@ -590,9 +636,27 @@ struct vtkRTEInitialApproximation::Run
     std::vector<float> g(n, problem.anisotropy.empty() ? 0.0f : problem.anisotropy[0]);
     if (!problem.uniformAnisotropy)
       g = problem.anisotropy;
-    rtevtk::AddArray(attr, rtevtk::kMediumExtinction, this->Scene.medium.extinction.data(), n, 1, 1.0);
-    rtevtk::AddArray(attr, rtevtk::kMediumAlbedo, problem.albedo.data(), n, 1, 1.0);
-    rtevtk::AddArray(attr, rtevtk::kMediumAnisotropy, g.data(), n, 1, 1.0);
+    if (this->Corrected)
+    {
+      // the medium as given (the render's), and the corrected one the iteration runs on
+      const rte::Medium& real = this->RealMedium;
+      std::vector<float> albedo = real.albedo, anisotropy = real.anisotropy;
+      albedo.resize(n, real.uniformAlbedo);
+      anisotropy.resize(n, real.uniformAnisotropy);
+      rtevtk::AddArray(attr, rtevtk::kMediumExtinction, real.extinction.data(), n, 1, 1.0);
+      rtevtk::AddArray(attr, rtevtk::kMediumAlbedo, albedo.data(), n, 1, 1.0);
+      rtevtk::AddArray(attr, rtevtk::kMediumAnisotropy, anisotropy.data(), n, 1, 1.0);
+      rtevtk::AddArray(attr, rtevtk::kTransportExtinction, this->Scene.medium.extinction.data(), n, 1, 1.0);
+      rtevtk::AddArray(attr, rtevtk::kTransportAlbedo, problem.albedo.data(), n, 1, 1.0);
+    }
+    else
+    {
+      rtevtk::AddArray(attr, rtevtk::kMediumExtinction, this->Scene.medium.extinction.data(), n, 1, 1.0);
+      rtevtk::AddArray(attr, rtevtk::kMediumAlbedo, problem.albedo.data(), n, 1, 1.0);
+      rtevtk::AddArray(attr, rtevtk::kMediumAnisotropy, g.data(), n, 1, 1.0);
+      attr->RemoveArray(rtevtk::kTransportExtinction);
+      attr->RemoveArray(rtevtk::kTransportAlbedo);
+    }
     rtevtk::AddArray(attr, rtevtk::kDirectFluence, result.directFluence.data(), n, 1, scale);
     rtevtk::AddArray(attr, rtevtk::kOpticalDepth, result.opticalDepth.data(), n, numLights, 1.0);
     for (int l = 0; l < numLights; ++l)
@@ -635,6 +699,7 @@ struct vtkRTEInitialApproximation::Run
     rtevtk::SetFieldValue(fd, "GridRefinement", this->Refinement);
     rtevtk::SetFieldValue(fd, "RayMarchStep", this->Options.rayMarchStep);
     rtevtk::SetFieldString(fd, "OpticalDepthMethod", rte::OpticalDepthMethodName(result.opticalDepthUsed));
+    rtevtk::SetFieldValue(fd, "TransportCorrection", this->Corrected ? 1 : 0);
     rtevtk::SetFieldString(fd, "MediaGuess", effects.iterate && this->Options.diffusionGuess
                              ? rte::MediaGuessName(result.guessUsed) : "None");
     rtevtk::SetFieldValue(fd, "Bootstrapped", result.bootstrapped ? 1 : 0);
@@ -691,7 +756,14 @@ int vtkRTEInitialApproximation::RequestData(
     return 0;
   }
   bool ok = run.ReadScene() && run.ApplyAccuracy() && run.DecideEffects() &&
-    run.MakeProblemAndBackend();
+    run.CheckTransportCorrection();
+  if (!rtevtk::AgreeOrReportInputError(this, run.Slab.parallel, ok, run.Message))
+  {
+    run.Output->Initialize();
+    return 0;
+  }
+  run.ApplyTransportCorrection();
+  ok = run.MakeProblemAndBackend();
   if (!rtevtk::AgreeOrReportInputError(this, run.Slab.parallel, ok, run.Message))
   {
     run.Output->Initialize();
@@ -740,7 +812,7 @@ void vtkRTEInitialApproximation::PrintSelf(ostream& os, vtkIndent indent)
      << " " << this->LightPosition[2] << " LightPower: " << this->LightPower << "\n";
   os << indent << "AdditionalLights: " << this->GetNumberOfAdditionalLights() << "\n";
   os << indent << "RayMarchStep: " << this->RayMarchStep << " OpticalDepthMethod: "
-     << this->OpticalDepthMethod << "\n";
+     << this->OpticalDepthMethod << " TransportCorrection: " << this->TransportCorrection << "\n";
   os << indent << "DiffusionGuess: " << this->DiffusionGuess << "\n";
   os << indent << "MediaGuess: " << this->MediaGuess << " Bootstrap: " << this->Bootstrap << "\n";
   os << indent << "Backend: " << this->Backend << "\n";

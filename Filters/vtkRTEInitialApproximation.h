@@ -101,6 +101,19 @@ public:
   ///@}
 
   ///@{
+  /// The transport (similarity) correction of forward-scattering media
+  /// (rte::ApplyTransportCorrection): the forward part g of each scattering event is kept on the
+  /// direct beam, and the method runs on sigma_t (1 - a g), albedo a (1 - g) / (1 - a g), g 0.
+  /// 0 Auto (default: on where a point scatters forward, g > 0, and the media term is
+  /// computed; off for single scattering, which draws the real phase function), 1 Off, 2 On.
+  /// The output's MediumExtinction / MediumAlbedo / MediumAnisotropy are the corrected medium,
+  /// DirectFluence then includes the forward-scattered light, and the field data
+  /// TransportCorrection says whether it was applied. Other values are an error.
+  vtkSetMacro(TransportCorrection, int);
+  vtkGetMacro(TransportCorrection, int);
+  ///@}
+
+  ///@{
   /// How the media term is guessed (rte::MediaGuess): 0 Analytic (the paper's eqs. 8-9,
   /// infinite-medium diffusion with the local properties), 1 Diffusion (default: a numerical
   /// diffusion solve on the grid from the exact collided source, rte/Diffusion.h; distributed
@@ -174,6 +187,7 @@ protected:
   int AdditionalLightsValueCount = -1;
   double RayMarchStep = 0.5;
   int OpticalDepthMethod = 0;
+  int TransportCorrection = 0;
   bool DiffusionGuess = true;
   int MediaGuess = 1;
   bool Bootstrap = false;

@@ -462,7 +462,7 @@ bool PrepareSolution(vtkInformation* inInfo, vtkInformation* outInfo, vtkImageDa
                      int backendKind, SlabContext& slab, Association& association,
                      rte::Scene& scene, rte::Problem& problem,
                      std::unique_ptr<rte::Backend>& backend, std::string& note,
-                     std::string& message)
+                     std::string& message, bool transportMedium)
 {
   if (backendKind < 0 || backendKind > 3)
   {
@@ -486,7 +486,7 @@ bool PrepareSolution(vtkInformation* inInfo, vtkInformation* outInfo, vtkImageDa
     }
     association = found;
   }
-  if (!empty && !SceneFromSolution(image, slab.wholeExtent, association, scene, message))
+  if (!empty && !SceneFromSolution(image, slab.wholeExtent, association, scene, message, transportMedium))
   {
     return false;
   }

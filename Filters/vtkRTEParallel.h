@@ -95,11 +95,12 @@ vtkInformationIntegerKey* LatticeAssociationKey();
 // FCCIteration and VolumeRender: this rank's slab of the solution InitialApproximation wrote
 // (`image` is a copy of the input, cropped here to the stored extent), as a scene and a
 // problem, and the backend. Returns false with `message` set; the caller agrees across ranks.
+// `transportMedium`: the transport-corrected medium where there is one (SceneFromSolution).
 bool PrepareSolution(vtkInformation* inInfo, vtkInformation* outInfo, vtkImageData* image,
                      int backendKind, SlabContext& slab, Association& association,
                      rte::Scene& scene, rte::Problem& problem,
                      std::unique_ptr<rte::Backend>& backend, std::string& note,
-                     std::string& message);
+                     std::string& message, bool transportMedium = false);
 
 // Copy the lattice association key from input to output information.
 void PassLatticeAssociation(vtkInformation* inInfo, vtkInformation* outInfo);

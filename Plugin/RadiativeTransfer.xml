@@ -213,6 +213,14 @@
         </EnumerationDomain>
         <Documentation>How the optical depth from each light to each point is found. Exact: a ray march from the light to every point (its cost grows as N^(4/3) for N points). Propagated: outward from the light, each point marches only 5 cell diagonals back towards it and interpolates the points there, nearer the light (short characteristics; cost grows as N; every backend). Against Exact on the Cloud its error is 0.8 % in the direct fluence and 2.3 % in the source at 64 x 64 x 32, 0.4 % and 0.8 % at 256 x 256 x 128 (relative L2; up to 0.8 in the optical depth on shadow edges), none in a homogeneous medium; at 256 x 256 x 128 the stage ran 3.4x faster on a 2-core VM (docs/Accuracy.md, BENCHMARKS.md). Auto: Propagated when the ray-march step is at least one grid step (the Draft preset's), otherwise Exact. The field data OpticalDepthMethod says which ran.</Documentation>
       </IntVectorProperty>
+      <IntVectorProperty name="TransportCorrection" command="SetTransportCorrection" number_of_elements="1" default_values="0" panel_visibility="advanced">
+        <EnumerationDomain name="enum">
+          <Entry value="0" text="Auto" />
+          <Entry value="1" text="Off" />
+          <Entry value="2" text="On" />
+        </EnumerationDomain>
+        <Documentation>The transport (similarity) correction of forward-scattering media: the forward part g of each scattering event stays on the direct beam, and the method solves sigma_t (1 - a g), albedo a (1 - g) / (1 - a g), g 0, which the 12 lattice directions can carry (a forward peak they cannot). Against Monte Carlo (docs/Accuracy.md) it took tissue at g 0.9 from 92 % to 23 % (iterated) and 4.3 % to 1.9 % (diffusion solve alone), and the absorbed power from -23 % to -0.02 %. Auto: on where a point scatters forward (g &gt; 0) and the media term is computed; off for single scattering, which draws the real phase function. With it, MediumExtinction / MediumAlbedo / MediumAnisotropy are the corrected medium, DirectFluence includes the forward-scattered light, and the render draws isotropic scattering; the field data TransportCorrection says whether it was applied.</Documentation>
+      </IntVectorProperty>
       <IntVectorProperty name="Accuracy" command="SetAccuracy" number_of_elements="1" default_values="0">
         <EnumerationDomain name="enum">
           <Entry value="0" text="Custom" />

@@ -5,7 +5,7 @@
 //             [--backend CPU|OpenCL|CUDA] [--iterations N] [--tolerance T]
 //             [--out fluence.f32] [--json result.json]
 //             [--guess analytic|diffusion] [--bootstrap] [--refine F]
-//             [--optical-depth auto|exact|propagated] [--march-step S]
+//             [--optical-depth auto|exact|propagated] [--march-step S] [--transport-correction auto|off|on]
 // --slabs N [--halo-period K] runs N slabs in threads exchanging every K iterations (rte::RunSlabs,
 // the distributed algorithm; the direct term and its bookkeeping are one rank's).
 // --refine F solves on the grid refined F times per axis (rte::ResampleScene: the same box,
@@ -53,6 +53,7 @@ int main(int argc, char** argv)
   rte::IterationAcceleration acceleration = rte::IterationAcceleration::Auto;
   int iterations = 2000;
   bool bootstrap = false;
+  int transportCorrection = 0; // InitialApproximation's TransportCorrection: 0 Auto, 1 Off, 2 On
   int refine = 1, slabs = 1, haloPeriod = 1;
   rte::MediaGuess guess = rte::MediaGuess::Diffusion;
   rte::OpticalDepthMethod opticalDepth = rte::OpticalDepthMethod::Auto;
@@ -100,6 +101,17 @@ int main(int argc, char** argv)
       need(1), haloPeriod = std::atoi(argv[++i]);
     else if (a == "--refine")
       need(1), refine = std::atoi(argv[++i]);
+    else if (a == "--transport-correction")
+    {
+      need(1);
+      const std::string t = argv[++i];
+      if (t != "auto" && t != "off" && t != "on")
+      {
+        std::fprintf(stderr, "--transport-correction is '%s': it must be auto, off or on\n", t.c_str());
+        return 2;
+      }
+      transportCorrection = t == "on" ? 2 : t == "off" ? 1 : 0;
+    }
     else if (a == "--bootstrap")
       bootstrap = true;
     else if (a == "--guess")
@@ -179,6 +191,12 @@ int main(int argc, char** argv)
   l.power = power;
   scene.lights.push_back(l);
 
+  // as RTEInitialApproximation's TransportCorrection does (rte_solve always computes the media term)
+  const double gMax = rte::MaxForwardAnisotropy(scene.medium);
+  const bool corrected = gMax > 0.0 &&
+    (transportCorrection == 2 || (transportCorrection == 0 && gMax >= rte::kTransportCorrectionAnisotropy));
+  if (corrected)
+    rte::ApplyTransportCorrection(scene.medium);
   if (refine < 1 || refine > 16)
   {
     std::fprintf(stderr, "--refine is %d: it must be 1 to 16\n", refine);
@@ -272,6 +290,7 @@ int main(int argc, char** argv)
     // with slabs, media_absorbed (the discrete bookkeeping) and media_escaped are one rank's guess's
     std::ofstream j(json);
     j << "{\"backend\": \"" << description << "\", \"iterations\": " << report.iterations
+      << ", \"transport_correction\": " << (corrected ? "true" : "false")
       << ", \"stop\": \"" << rte::StopReasonName(report.reason) << "\", \"residual\": "
       << report.residual << ", \"initial_seconds\": " << r.initialSeconds
       << ", \"iteration_seconds\": " << report.seconds << ", \"seconds\": " << seconds

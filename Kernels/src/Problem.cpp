@@ -230,6 +230,52 @@ Status ValidateScene(const Scene& scene)
   return Status::Success();
 }
 
+namespace
+{
+// sigma_t, albedo and g at point p of a medium, uniform values included
+float MediumAlbedo(const Medium& m, std::size_t p)
+{
+  return m.albedo.empty() ? m.uniformAlbedo : m.albedo[p];
+}
+float MediumAnisotropy(const Medium& m, std::size_t p)
+{
+  return m.anisotropy.empty() ? m.uniformAnisotropy : m.anisotropy[p];
+}
+} // namespace
+
+double MaxForwardAnisotropy(const Medium& medium)
+{
+  double g = 0.0;
+  for (std::size_t p = 0; p < medium.extinction.size(); ++p)
+    if (medium.extinction[p] > 0.0f && MediumAlbedo(medium, p) > 0.0f)
+      g = std::max(g, static_cast<double>(MediumAnisotropy(medium, p)));
+  return g;
+}
+
+void ApplyTransportCorrection(Medium& medium)
+{
+  const std::size_t n = medium.extinction.size();
+  std::vector<float> albedo(n), anisotropy(n, 0.0f);
+  for (std::size_t p = 0; p < n; ++p)
+  {
+    const double a = MediumAlbedo(medium, p);
+    const double g = MediumAnisotropy(medium, p);
+    if (g > 0.0 && a > 0.0 && medium.extinction[p] > 0.0f)
+    {
+      const double keep = 1.0 - a * g; // > 0: a <= 1, g < 1
+      medium.extinction[p] = static_cast<float>(medium.extinction[p] * keep);
+      albedo[p] = static_cast<float>(a * (1.0 - g) / keep);
+    }
+    else
+    {
+      albedo[p] = static_cast<float>(a);
+      anisotropy[p] = static_cast<float>(g);
+    }
+  }
+  medium.albedo.swap(albedo);
+  medium.anisotropy.swap(anisotropy);
+}
+
 double MaxOpticalThicknessPerStep(const Problem& problem)
 {
   float m = 0.0f;

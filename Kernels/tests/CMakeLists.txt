@@ -68,3 +68,8 @@ foreach (rte_device OpenCL CUDA)
   add_test(NAME Kernels.OpticalDepth.${rte_device} COMMAND rte_test_optical_depth ${rte_device})
   set_tests_properties(Kernels.OpticalDepth.${rte_device} PROPERTIES SKIP_RETURN_CODE 77 LABELS "kernels")
 endforeach ()
+
+add_executable(rte_test_transport_correction test_transport_correction.cpp)
+target_link_libraries(rte_test_transport_correction PRIVATE rteKernels)
+add_test(NAME Kernels.TransportCorrection COMMAND rte_test_transport_correction)
+set_tests_properties(Kernels.TransportCorrection PROPERTIES LABELS "kernels")

@@ -134,6 +134,9 @@ out.SetSpacing(1.0, -1.0, 1.0)
     ("properties", "OpticalDepthMethod 7",
      lambda ns: _init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"], OpticalDepthMethod=7),
      ["OpticalDepthMethod is 7", "0 (Auto), 1 (Exact) or 2 (Propagated)"]),
+    ("properties", "TransportCorrection 5",
+     lambda ns: _init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"], TransportCorrection=5),
+     ["TransportCorrection is 5", "0 (Auto), 1 (Off) or 2 (On)"]),
     # ParaView's server manager cuts a repeatable property to whole tuples; the plugin's
     # vtkSIRTECountedDoubleVectorProperty passes the count so that these are refused
     ("properties", "AdditionalLights with 7 values",

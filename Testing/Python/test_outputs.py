@@ -125,4 +125,56 @@ if str(rtetest.field_value(d, "InitialApproximationBackend")).startswith("OpenCL
 else:
     print("skip: OpenCL is not available here (Propagated on a GPU backend not checked)")
 
+# InitialApproximation's TransportCorrection through the filters (whether the corrected solve is
+# right is Reference.MCXScenes' question, against Monte Carlo): Auto corrects g 0.9 and leaves g 0.6;
+# the output keeps the medium as given in Medium* (the render's) and the corrected one in
+# Transport*; FCCIteration iterates the corrected medium: its fluence equals, to rounding, that of
+# the same corrected medium given directly with the correction off.
+def transport_run(g, **kw):
+    cube = RTEScene(Scene="Homogeneous cube", Dimensions=[16, 16, 16], HomogeneousExtinction=1.5,
+                    HomogeneousAlbedo=0.95, HomogeneousAnisotropy=g)
+    ia = RTEInitialApproximation(cube, ExtinctionArray=["POINTS", "Extinction"], UseAlbedoArray=1,
+                                 AlbedoArray=["POINTS", "Albedo"], UseAnisotropyArray=1,
+                                 AnisotropyArray=["POINTS", "Anisotropy"], LightPower=10.0, Backend="CPU", **kw)
+    it = RTEFCCIteration(Input=ia, NumberOfIterations=400, Tolerance=1e-7, Backend="CPU")
+    return rtetest.fetch(ia), rtetest.fetch(it)
+
+ia09, it09 = transport_run(0.9)
+ia06, _ = transport_run(0.6)
+ia09off, _ = transport_run(0.9, TransportCorrection="Off")
+ia06on, _ = transport_run(0.6, TransportCorrection="On")
+flags = tuple(int(rtetest.field_value(d, "TransportCorrection")) for d in (ia09, ia06, ia09off, ia06on))
+rtetest.check(flags == (1, 0, 0, 1), "field data TransportCorrection: Auto at g 0.9, Auto at g 0.6, Off at 0.9, On at 0.6",
+              flags, (1, 0, 0, 1))
+pd = ia09.GetPointData()
+has = tuple(pd.GetArray(n) is not None for n in ("TransportExtinction", "TransportAlbedo"))
+st_real = rtetest.point_array(ia09, "MediumExtinction")
+g_real = rtetest.point_array(ia09, "MediumAnisotropy")
+st_tr = rtetest.point_array(ia09, "TransportExtinction") if all(has) else np.zeros(1)
+a_tr = rtetest.point_array(ia09, "TransportAlbedo") if all(has) else np.zeros(1)
+inside = st_real > 0
+expect_st = 1.5 * (1 - 0.95 * 0.9)
+expect_a = 0.95 * (1 - 0.9) / (1 - 0.95 * 0.9)
+worst = max(float(np.max(np.abs(st_tr[inside] - expect_st))) / expect_st if all(has) else 1.0,
+            float(np.max(np.abs(a_tr[inside] - expect_a))) / expect_a if all(has) else 1.0)
+rtetest.check(all(has) and np.allclose(st_real[inside], 1.5) and np.allclose(g_real[inside], 0.9) and worst <= 1e-6,
+              "g 0.9: Medium* as given (sigma_t 1.5, g 0.9), Transport* the corrected medium (sigma_t %.4f, "
+              "albedo %.4f; worst relative difference)" % (expect_st, expect_a),
+              (has, "%.1e" % worst), "both arrays, <= 1e-6")
+rtetest.check(ia06.GetPointData().GetArray("TransportExtinction") is None,
+              "g 0.6 under Auto: no Transport* arrays", ia06.GetPointData().GetArray("TransportExtinction") is None, True)
+# the same corrected medium given directly (g 0, correction off): the same fluence
+cube_c = RTEScene(Scene="Homogeneous cube", Dimensions=[16, 16, 16], HomogeneousExtinction=expect_st,
+                  HomogeneousAlbedo=expect_a, HomogeneousAnisotropy=0.0)
+ia_c = RTEInitialApproximation(cube_c, ExtinctionArray=["POINTS", "Extinction"], UseAlbedoArray=1,
+                               AlbedoArray=["POINTS", "Albedo"], UseAnisotropyArray=1,
+                               AnisotropyArray=["POINTS", "Anisotropy"], LightPower=10.0, Backend="CPU",
+                               TransportCorrection="Off")
+it_c = rtetest.fetch(RTEFCCIteration(Input=ia_c, NumberOfIterations=400, Tolerance=1e-7, Backend="CPU"))
+f1 = rtetest.point_array(it09, "TotalFluence")
+f2 = rtetest.point_array(it_c, "TotalFluence")
+same = float(np.linalg.norm(f1 - f2) / np.linalg.norm(f2))
+rtetest.check(same <= 1e-5, "g 0.9 corrected against its corrected medium given directly: TotalFluence relative L2",
+              "%.2e" % same, "<= 1e-5")
+
 rtetest.finish()

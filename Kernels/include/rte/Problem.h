@@ -136,6 +136,25 @@ constexpr double kResolvedOpticalThickness = 2.0;
 constexpr double kMaxFluenceUnit = 1e30;
 constexpr double kMinFluenceUnit = 1e-30;
 
+// The transport (similarity) correction of a medium: the forward part g of each scattering
+// event is treated as no scattering at all, sigma_t' = sigma_t (1 - a g), a' = a (1 - g) /
+// (1 - a g), g' = 0 (exact for a phase function that is a forward delta of weight g plus an
+// isotropic part; the delta-isotropic approximation of Henyey-Greenstein). sigma_a and the
+// reduced scattering sigma_s (1 - g) are unchanged. The media term then runs on the corrected
+// medium: the direct term carries the forward-scattered light with the uncollided light, and
+// the 12 lattice directions no longer have to carry a forward peak they cannot resolve
+// (docs/Accuracy.md: against Monte Carlo, tissue at g 0.9 from 92 % to 23 % iterated, 4.3 % to
+// 1.9 % by the diffusion solve alone). Points with g <= 0, albedo 0 or sigma_t 0 are unchanged.
+void ApplyTransportCorrection(Medium& medium);
+// The largest g over the points that scatter (sigma_t > 0, albedo > 0); 0 when none has g > 0.
+double MaxForwardAnisotropy(const Medium& medium);
+inline bool HasForwardScattering(const Medium& medium) { return MaxForwardAnisotropy(medium) > 0.0; }
+// TransportCorrection Auto corrects a medium whose largest g reaches this (tissue, g 0.8-0.9:
+// measured better in fluence and absorbed power on every such Monte Carlo scene). At g 0.6 the
+// fluence was better too (thin fog: 41 % to 14 %), but the image against Mitsuba 3 was better on
+// a sphere (7.3 % to 5.2 %) and worse on the cloud (9.0 % to 11.7 %): Auto leaves g < 0.7 as it is.
+constexpr double kTransportCorrectionAnisotropy = 0.7;
+
 // Check a scene: every precondition the solver relies on, each with its own error code and a
 // message naming the offending quantity and value. Returns the first failure.
 Status ValidateScene(const Scene& scene);
