@@ -103,12 +103,14 @@ public:
   ///@{
   /// The transport (similarity) correction of forward-scattering media
   /// (rte::ApplyTransportCorrection): the forward part g of each scattering event is kept on the
-  /// direct beam, and the method runs on sigma_t (1 - a g), albedo a (1 - g) / (1 - a g), g 0.
-  /// 0 Auto (default: on where a point scatters forward, g > 0, and the media term is
-  /// computed; off for single scattering, which draws the real phase function), 1 Off, 2 On.
-  /// The output's MediumExtinction / MediumAlbedo / MediumAnisotropy are the corrected medium,
-  /// DirectFluence then includes the forward-scattered light, and the field data
-  /// TransportCorrection says whether it was applied. Other values are an error.
+  /// direct beam, and the media term runs on sigma_t (1 - a g), albedo a (1 - g) / (1 - a g),
+  /// g 0. 0 Auto (default: on where the largest g reaches rte::kTransportCorrectionAnisotropy,
+  /// 0.7, and the media term is computed; off for single scattering, which draws the real phase
+  /// function), 1 Off, 2 On. With it the output keeps the medium as given in MediumExtinction /
+  /// MediumAlbedo / MediumAnisotropy (the render's), adds the corrected TransportExtinction /
+  /// TransportAlbedo (FCCIteration's), DirectFluence and OpticalDepth include the
+  /// forward-scattered light, and the field data TransportCorrection is 1. Other values are an
+  /// error.
   vtkSetMacro(TransportCorrection, int);
   vtkGetMacro(TransportCorrection, int);
   ///@}

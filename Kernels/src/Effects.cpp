@@ -279,7 +279,7 @@ EffectsDecision DecideEffects(const Scene& scene, const SceneAnalysis& a, Effect
       d.notes.push_back(Fmt("transport optical extent %.3g >= %.0f (diffusive): the diffusion solve "
                             "alone (FCCIteration NumberOfIterations = 0) was measured closer to Monte "
                             "Carlo than the converged iteration on every such reference scene "
-                            "(extents 12.8-64: L2 1.3-11 %% against 13-92 %%)",
+                            "(extents 12.8-64: L2 1.3-11 %% against 13-37 %%, the transport correction applied where g >= 0.7)",
         a.transportOpticalExtent, kDiffusiveTransportExtent));
     else if (a.transportOpticalExtent < kThinTransportExtent)
       d.notes.push_back(Fmt("transport optical extent %.3g < %.0f (thin): iterate; the diffusion solve "

@@ -46,7 +46,8 @@ MODES = {
 }
 # mode -> scene -> (l2, mean_rel, |absorbed|) regression bounds, set on 2026-12-15 from the CPU
 # backend's runs (docs/accuracy/mcx_scenes_<mode>.json) at about 1.25x the measured errors, and
-# at the 1 % target for the absorbed power where that is met.
+# at the 1 % target for the absorbed power where that is met; tissue_g09 and two_layers on
+# 2026-12-18 with the transport correction (TransportCorrection Auto: g 0.9 and 0.8).
 BOUNDS = {
     "iterated": {
         "albedo050": (0.38, 0.98, 0.01),
@@ -55,8 +56,8 @@ BOUNDS = {
         "inclusion": (0.44, 1.36, 0.04),
         "light_outside": (0.22, 0.35, 0.10),
         "thin_albedo090": (0.27, 0.16, 0.01),
-        "tissue_g09": (1.15, 32.0, 0.29),
-        "two_layers": (0.88, 3.7, 0.06),
+        "tissue_g09": (0.29, 0.44, 0.01),
+        "two_layers": (0.28, 0.46, 0.01),
         "void_near_light": (0.47, 1.42, 0.01),
         "smoke_thin": (0.17, 0.20, 0.012),
         "fog_thin_g06": (0.51, 0.42, 0.058),
@@ -70,8 +71,8 @@ BOUNDS["diffusion"] = {
     "inclusion": (0.017, 0.023, 0.01),
     "light_outside": (0.054, 0.215, 0.124),
     "thin_albedo090": (0.133, 0.058, 0.01),
-    "tissue_g09": (0.054, 0.082, 0.01),
-    "two_layers": (0.053, 0.073, 0.01),
+    "tissue_g09": (0.024, 0.06, 0.01),
+    "two_layers": (0.027, 0.042, 0.01),
     "void_near_light": (0.11, 0.18, 0.01),
     "smoke_thin": (0.069, 0.124, 0.07),
     "fog_thin_g06": (0.47, 0.78, 0.65),
@@ -83,8 +84,8 @@ BOUNDS["bootstrap"] = {
     "inclusion": (0.33, 0.75, 0.082),
     "light_outside": (0.076, 0.23, 0.015),
     "thin_albedo090": (0.28, 0.175, 0.01),
-    "tissue_g09": (0.42, 21.0, 0.01),
-    "two_layers": (0.62, 2.5, 0.022),
+    "tissue_g09": (0.30, 0.40, 0.01),
+    "two_layers": (0.30, 0.30, 0.015),
     "void_near_light": (0.48, 1.02, 0.064),
     "smoke_thin": (0.17, 0.20, 0.012),
     "fog_thin_g06": (0.52, 0.43, 0.056),
