@@ -36,8 +36,9 @@ script prints that number, the energy balance and how fast the fluence falls alo
 ray against diffusion theory: each grid step acts as one scattering event, so the light reaches
 centimetres deeper than it would in tissue. The result illustrates the pipeline on real anatomy;
 it is not dosimetry. Resolving white matter would need a 0.05 mm grid (about 3000 points per side
-for the whole brain); even the similarity relation (mu_s -> mu_s', g -> 0) would leave an optical
-thickness of about 10 per 2 mm step.
+for the whole brain); the similarity relation (mu_s -> mu_s', g -> 0), which RTE Initial
+Approximation's TransportCorrection applies here, leaves an optical thickness of about 10 per
+2 mm step (a 0.4 mm grid would resolve that).
 
 Writes OUT/brain.png (the RTE Volume Render image, through SaveScreenshot), OUT/brain_fluence.png
 (log10 of the total fluence on a slice through the light), OUT/brain.vti (the solution) and
@@ -515,7 +516,11 @@ def main():
     reported = field(init, "MaxOpticalThicknessPerStep")
     tau = reported[0] if reported else float(sigma_t.max()) * step
     occupied = int((sigma_t > 0).sum())
-    over = int((sigma_t * step > 2.0).sum())
+    # the medium the media term was solved for: the transport-corrected one where
+    # InitialApproximation's TransportCorrection applied it (g of brain tissue: 0.87-0.89)
+    corrected = solution.GetPointData().GetArray("TransportExtinction")
+    solved = vtk_to_numpy(corrected) if corrected is not None else sigma_t
+    over = int((solved * step > 2.0).sum())
     print("data: %s (%d x %d x %d voxels, %g mm), reader %s"
           % (os.path.abspath(args.data), dims0[1] + 1, dims0[3] + 1, dims0[5] + 1, spacing[0],
              "NIfTIReader (plugin AnalyzeNIfTIReaderWriter)" if use_plugin else "vtkNIFTIImageReader"))
@@ -543,8 +548,9 @@ def main():
               "points exceed it). A grid step is many mean free paths, so every step acts as one "
               "scattering event: the light penetrates far deeper than in real tissue and the energy "
               "balance below is off. The fluence is an illustration, not dosimetry; resolving it "
-              "needs a spacing of %.2g mm (the densest tissue at %d nm)."
-              % (over, occupied, 2.0 / float(sigma_t.max()), args.wavelength))
+              "needs a spacing of %.2g mm (the densest tissue at %d nm%s)."
+              % (over, occupied, 2.0 / float(solved.max()), args.wavelength,
+                 ", transport-corrected" if corrected is not None else ""))
     # how fast the fluence falls along the light's ray into the brain, against diffusion theory:
     # fluence ~ exp(-mu_eff r) / r from a point source, mu_eff = sqrt(3 mu_a (mu_a + mu_s'))
     fluence = vtk_to_numpy(solution.GetPointData().GetArray("TotalFluence")).reshape(dims[::-1])

@@ -24,6 +24,8 @@ ap.add_argument("--iterations", type=int, default=40)
 ap.add_argument("--tolerance", type=float, default=0.0)
 ap.add_argument("--views", default="1 -1.4 0.9;0.3 0.4 -1")
 ap.add_argument("--backend", default="CPU")
+ap.add_argument("--transport-correction", default="Auto", choices=("Auto", "Off", "On"),
+                help="InitialApproximation's TransportCorrection (the Cloud's g 0.6: Auto leaves it off)")
 ap.add_argument("--poison", action="store_true",
                 help="make the extinction infinite in the upper half (only the upper ranks see it)")
 ap.add_argument("--expect-failure", action="store_true",
@@ -57,7 +59,7 @@ init = RTEInitialApproximation(Input=scene, ExtinctionArray=["POINTS", "Extincti
                                UseAnisotropyArray=1, AnisotropyArray=["POINTS", "Anisotropy"],
                                LightPosition=[0.4 * nx, -0.3 * ny, 0.7 * nz], LightPower=40.0,
                                AdditionalLights=[0.6 * nx, 0.5 * ny, 0.45 * nz, 5.0],
-                               Backend=args.backend)
+                               TransportCorrection=args.transport_correction, Backend=args.backend)
 fcc = RTEFCCIteration(Input=init, NumberOfIterations=args.iterations, Tolerance=args.tolerance,
                       HaloExchangePeriod=args.period, Backend=args.backend)
 fcc.UpdatePipeline()
@@ -91,7 +93,8 @@ w.Write()
     Delete(writer)
     info = {}
     fd = fcc.GetDataInformation().GetFieldDataInformation()
-    for name in ("IterationsRun", "FinalResidual", "NumberOfRanks", "CommunicationSeconds", "FCCIterationSeconds"):
+    for name in ("IterationsRun", "FinalResidual", "NumberOfRanks", "CommunicationSeconds", "FCCIterationSeconds",
+                 "TransportCorrection"):
         a = fd.GetArrayInformation(name)
         info[name] = a.GetComponentRange(0)[0] if a else None
     for v, view in enumerate(args.views.split(";")):

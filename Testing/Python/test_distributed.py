@@ -6,7 +6,8 @@ one-rank result:
     images within 1e-5 from two view directions (one looking down through the slabs, one up);
   * thin slabs (16 layers on 4 ranks: 4 each; 6 layers on 4 ranks: 1-2 each) and more ranks
     than layers (3 layers on 4 ranks: one rank owns nothing) give the same answer and finish;
-  * K > 1 converges to the same solution: run to a residual of 1e-7 and compare (1e-4).
+  * K > 1 converges to the same solution: run to a residual of 1e-7 and compare (1e-4);
+  * with TransportCorrection On (decided alike on every rank), 2 ranks equal 1 rank (1e-5).
 
 Run with /usr/bin/python3 (numpy and ParaView's VTK), not under MPI itself:
     python3 test_distributed.py --plugin P --pvbatch pvbatch --mpiexec mpiexec --work DIR
@@ -104,6 +105,13 @@ def compare(ref, out, label, tol, images=True):
 ref = run(1, "k1", iterations=40)
 for n in (2, 4):
     compare(ref, run(n, "k1", iterations=40), "np %d, K 1" % n, 1e-5)
+# the transport correction on every rank (TransportCorrection On: the Cloud's g 0.6), K = 1
+ref_tc = run(1, "tc", iterations=40, **{"transport-correction": "On"})
+out_tc = run(2, "tc", iterations=40, **{"transport-correction": "On"})
+flags = [json.load(open(os.path.join(o, "run.json"))).get("TransportCorrection") for o in (ref_tc, out_tc)]
+check(flags == [1.0, 1.0], "TransportCorrection On: applied on 1 and 2 ranks (FCCIteration's field data)", flags,
+      [1.0, 1.0])
+compare(ref_tc, out_tc, "np 2, K 1, transport correction", 1e-5)
 # thin slabs and more ranks than layers
 for dims, label in (([16, 14, 6], "6 layers"), ([16, 14, 3], "3 layers")):
     r1 = run(1, label.replace(" ", ""), dims=dims, iterations=30)
