@@ -22,12 +22,11 @@ import os
 import numpy as np
 from paraview import servermanager
 from paraview.simple import *  # noqa: F401,F403
-from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
-from vtkmodules.vtkCommonDataModel import vtkImageData
 
 import rtetest
+import mitsuba_render
+from mitsuba_render import medium_source, relative_l2
 
-SUPERSAMPLE = 3
 TARGET = 0.03  # the issue's target for the full image
 NOISE = 0.025  # the references' own noise must stay below this (relative L2 of the mean)
 # scene: (single-scattering bound, full-image bound), about 1.2x the errors measured on
@@ -46,43 +45,14 @@ args = rtetest.parse_args(extra)
 rtetest.load_plugin(args.plugin, globals())
 
 
-def medium_source(ref):
-    st = ref["sigma_t"]
-    nz, ny, nx = st.shape
-    img = vtkImageData()
-    img.SetDimensions(nx, ny, nz)
-    img.SetSpacing(*[float(v) for v in ref["spacing"]])
-    img.SetOrigin(*[float(v) for v in ref["origin"]])
-    for name, key in (("Extinction", "sigma_t"), ("Albedo", "albedo"), ("Anisotropy", "anisotropy")):
-        a = numpy_to_vtk(np.ascontiguousarray(ref[key], dtype=np.float32).ravel(), deep=1)
-        a.SetName(name)
-        img.GetPointData().AddArray(a)
-    src = TrivialProducer()
-    src.GetClientSideObject().SetOutput(img)
-    return src
+backends = set()  # what each stage ran on (printed)
 
 
 def render(solution, ref, include_media):
-    w, h = (int(v) for v in ref["full"].shape[::-1])
-    r = RTEVolumeRender(Input=solution, CameraMode="Custom", CameraPosition=[float(v) for v in ref["eye"]],
-                        CameraFocalPoint=[float(v) for v in ref["target"]],
-                        CameraViewUp=[float(v) for v in ref["up"]], CameraViewAngle=float(ref["fov"]),
-                        ImageResolution=[SUPERSAMPLE * w, SUPERSAMPLE * h], IncludeMediaTerm=include_media,
-                        Backend=args.backend)
-    img = servermanager.Fetch(r)
-    Delete(r)
-    backends.add(img.GetFieldData().GetAbstractArray("VolumeRenderBackend").GetValue(0))
-    rad = vtk_to_numpy(img.GetPointData().GetArray("Radiance")).astype(float)
-    rad = rad.reshape(SUPERSAMPLE * h, SUPERSAMPLE * w)
-    return rad.reshape(h, SUPERSAMPLE, w, SUPERSAMPLE).mean(axis=(1, 3))
-
-
-def relative_l2(image, reference):
-    return float(np.sqrt(np.sum((image - reference) ** 2) / np.sum(reference ** 2)))
+    return mitsuba_render.render(RTEVolumeRender, solution, ref, include_media, args.backend, backends)
 
 
 results = {}
-backends = set()  # what each stage ran on (printed)
 for name in args.scenes.split(","):
     ref = dict(np.load(os.path.join(args.data, "Mitsuba", name + ".npz")))
     meta = json.loads(str(ref["meta"]))

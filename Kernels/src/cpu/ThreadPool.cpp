@@ -7,6 +7,19 @@
 namespace rte
 {
 
+namespace
+{
+// every chunk on the calling thread, in order (one thread, or a single chunk)
+void RunSerially(std::size_t n, std::size_t grain,
+                 const std::function<void(std::size_t, std::size_t, int)>& fn)
+{
+  for (std::size_t b = 0; b < n; b += grain)
+  {
+    fn(b, b + grain < n ? b + grain : n, 0);
+  }
+}
+} // namespace
+
 #ifdef RTE_THREADS_OPENMP
 
 ThreadPool::ThreadPool(int threads)
@@ -33,10 +46,7 @@ void ThreadPool::ParallelFor(std::size_t n, std::size_t grain,
   const long long chunks = static_cast<long long>((n + grain - 1) / grain);
   if (this->Threads == 1 || chunks == 1)
   {
-    for (std::size_t b = 0; b < n; b += grain)
-    {
-      fn(b, b + grain < n ? b + grain : n, 0);
-    }
+    RunSerially(n, grain, fn);
     return;
   }
   std::exception_ptr error;
@@ -165,10 +175,7 @@ void ThreadPool::ParallelFor(std::size_t n, std::size_t grain,
   }
   if (this->Workers.empty() || n <= grain)
   {
-    for (std::size_t b = 0; b < n; b += grain)
-    {
-      fn(b, b + grain < n ? b + grain : n, 0);
-    }
+    RunSerially(n, grain, fn);
     return;
   }
   {
