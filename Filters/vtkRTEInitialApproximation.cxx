@@ -535,9 +535,9 @@ struct vtkRTEInitialApproximation::Run
     const bool forwardHere = gMax > 0.0;
     const bool strong = !rtevtk::AgreeAll(this->Slab.parallel, !strongHere);
     const bool forward = !rtevtk::AgreeAll(this->Slab.parallel, !forwardHere);
-    this->Corrected = forward &&
-      (F->TransportCorrection == 2 ||
-        (F->TransportCorrection == 0 && this->Effects.mediaTerm && strong));
+    this->Corrected = rte::TransportCorrectionApplies(
+      static_cast<rte::TransportCorrection>(F->TransportCorrection), forward, strong,
+      this->Effects.mediaTerm);
     if (this->Corrected)
     {
       this->RealMedium = this->Scene.medium;

@@ -53,7 +53,7 @@ int main(int argc, char** argv)
   rte::IterationAcceleration acceleration = rte::IterationAcceleration::Auto;
   int iterations = 2000;
   bool bootstrap = false;
-  int transportCorrection = 0; // InitialApproximation's TransportCorrection: 0 Auto, 1 Off, 2 On
+  rte::TransportCorrection transportCorrection = rte::TransportCorrection::Auto;
   int refine = 1, slabs = 1, haloPeriod = 1;
   rte::MediaGuess guess = rte::MediaGuess::Diffusion;
   rte::OpticalDepthMethod opticalDepth = rte::OpticalDepthMethod::Auto;
@@ -110,7 +110,8 @@ int main(int argc, char** argv)
         std::fprintf(stderr, "--transport-correction is '%s': it must be auto, off or on\n", t.c_str());
         return 2;
       }
-      transportCorrection = t == "on" ? 2 : t == "off" ? 1 : 0;
+      transportCorrection = t == "on" ? rte::TransportCorrection::On
+        : t == "off" ? rte::TransportCorrection::Off : rte::TransportCorrection::Auto;
     }
     else if (a == "--bootstrap")
       bootstrap = true;
@@ -193,8 +194,8 @@ int main(int argc, char** argv)
 
   // as RTEInitialApproximation's TransportCorrection does (rte_solve always computes the media term)
   const double gMax = rte::MaxForwardAnisotropy(scene.medium);
-  const bool corrected = gMax > 0.0 &&
-    (transportCorrection == 2 || (transportCorrection == 0 && gMax >= rte::kTransportCorrectionAnisotropy));
+  const bool corrected = rte::TransportCorrectionApplies(transportCorrection, gMax > 0.0,
+    gMax >= rte::kTransportCorrectionAnisotropy, /*mediaTerm=*/true);
   if (corrected)
     rte::ApplyTransportCorrection(scene.medium);
   if (refine < 1 || refine > 16)

@@ -90,12 +90,49 @@ void CheckUniform()
   iso.uniformAlbedo = 0.0f;
   RTE_CHECK(!rte::HasForwardScattering(iso), "albedo 0 taken for forward scattering");
 }
+void CheckRule()
+{
+  // TransportCorrectionApplies, as README and the XML document it, with the largest g of a medium
+  using rte::TransportCorrection;
+  struct Case
+  {
+    TransportCorrection mode;
+    double gMax;
+    bool mediaTerm;
+    bool expected;
+  };
+  const Case cases[] = {
+    { TransportCorrection::Auto, 0.9, true, true },    // tissue
+    { TransportCorrection::Auto, 0.7, true, true },    // at the threshold
+    { TransportCorrection::Auto, 0.6, true, false },   // the cloud
+    { TransportCorrection::Auto, 0.9, false, false },  // single scattering: the real g
+    { TransportCorrection::On, 0.6, true, true },
+    { TransportCorrection::On, 0.3, false, true },
+    { TransportCorrection::On, 0.0, true, false },     // nothing to correct
+    { TransportCorrection::Off, 0.9, true, false },
+  };
+  int wrong = 0;
+  for (const Case& c : cases)
+  {
+    const bool got = rte::TransportCorrectionApplies(c.mode, c.gMax > 0.0,
+      c.gMax >= rte::kTransportCorrectionAnisotropy, c.mediaTerm);
+    if (got != c.expected)
+    {
+      ++wrong;
+      std::fprintf(stderr, "mode %d, g %.2f, media term %d: %d, expected %d\n", static_cast<int>(c.mode), c.gMax,
+                   c.mediaTerm, got, c.expected);
+    }
+  }
+  RTE_REPORT("the rule: %d of %zu cases wrong (bound 0)", wrong, sizeof(cases) / sizeof(cases[0]));
+  RTE_CHECK(wrong == 0, "%d cases of the rule wrong", wrong);
+}
 } // namespace
 
 int main()
 {
   CheckPerPoint();
   CheckUniform();
+  CheckRule();
   if (rtetest::Failures())
   {
     std::fprintf(stderr, "%d check(s) failed\n", rtetest::Failures());

@@ -154,6 +154,25 @@ inline bool HasForwardScattering(const Medium& medium) { return MaxForwardAnisot
 // fluence was better too (thin fog: 41 % to 14 %), but the image against Mitsuba 3 was better on
 // a sphere (7.3 % to 5.2 %) and worse on the cloud (9.0 % to 11.7 %): Auto leaves g < 0.7 as it is.
 constexpr double kTransportCorrectionAnisotropy = 0.7;
+// InitialApproximation's TransportCorrection property.
+enum class TransportCorrection
+{
+  Auto = 0,
+  Off = 1,
+  On = 2
+};
+// The rule, written once for the filter and rte_solve: On corrects any forward scattering; Auto
+// where the largest g reaches kTransportCorrectionAnisotropy and the media term is computed (single
+// scattering draws the real phase function exactly); Off never. `forwardScattering`: some point
+// has g > 0 (MaxForwardAnisotropy > 0); `strongForward`: the largest g reaches the threshold
+// (over all ranks in a distributed run).
+inline bool TransportCorrectionApplies(TransportCorrection mode, bool forwardScattering,
+                                       bool strongForward, bool mediaTerm)
+{
+  return forwardScattering &&
+    (mode == TransportCorrection::On ||
+      (mode == TransportCorrection::Auto && mediaTerm && strongForward));
+}
 
 // Check a scene: every precondition the solver relies on, each with its own error code and a
 // message naming the offending quantity and value. Returns the first failure.
