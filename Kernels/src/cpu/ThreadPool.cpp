@@ -32,23 +32,10 @@ ThreadPool::~ThreadPool() = default;
 void ThreadPool::RunChunks(int) {}
 void ThreadPool::WorkerLoop(int) {}
 
-void ThreadPool::ParallelFor(std::size_t n, std::size_t grain,
+void ThreadPool::RunParallel(std::size_t n, std::size_t grain,
                              const std::function<void(std::size_t, std::size_t, int)>& fn)
 {
-  if (n == 0)
-  {
-    return;
-  }
-  if (grain == 0)
-  {
-    grain = 1;
-  }
   const long long chunks = static_cast<long long>((n + grain - 1) / grain);
-  if (this->Threads == 1 || chunks == 1)
-  {
-    RunSerially(n, grain, fn);
-    return;
-  }
   std::exception_ptr error;
   std::atomic<bool> stop{ false };
 #pragma omp parallel for schedule(dynamic, 1) num_threads(this->Threads)
@@ -162,22 +149,9 @@ void ThreadPool::WorkerLoop(int worker)
   }
 }
 
-void ThreadPool::ParallelFor(std::size_t n, std::size_t grain,
+void ThreadPool::RunParallel(std::size_t n, std::size_t grain,
                              const std::function<void(std::size_t, std::size_t, int)>& fn)
 {
-  if (n == 0)
-  {
-    return;
-  }
-  if (grain == 0)
-  {
-    grain = 1;
-  }
-  if (this->Workers.empty() || n <= grain)
-  {
-    RunSerially(n, grain, fn);
-    return;
-  }
   {
     std::lock_guard<std::mutex> lock(this->Mutex);
     this->Error = nullptr;
@@ -203,5 +177,24 @@ void ThreadPool::ParallelFor(std::size_t n, std::size_t grain,
 }
 
 #endif
+
+void ThreadPool::ParallelFor(std::size_t n, std::size_t grain,
+                             const std::function<void(std::size_t, std::size_t, int)>& fn)
+{
+  if (n == 0)
+  {
+    return;
+  }
+  if (grain == 0)
+  {
+    grain = 1;
+  }
+  if (this->Threads == 1 || n <= grain)
+  {
+    RunSerially(n, grain, fn);
+    return;
+  }
+  this->RunParallel(n, grain, fn);
+}
 
 } // namespace rte

@@ -39,6 +39,9 @@ public:
                    const std::function<void(std::size_t, std::size_t, int)>& fn);
 
 private:
+  // more than one chunk on more than one thread (ParallelFor's checks done)
+  void RunParallel(std::size_t n, std::size_t grain,
+                   const std::function<void(std::size_t, std::size_t, int)>& fn);
   void WorkerLoop(int worker);
   void RunChunks(int worker);
 
