@@ -6,6 +6,9 @@
 //             [--out fluence.f32] [--json result.json]
 //             [--guess analytic|diffusion] [--bootstrap] [--refine F]
 //             [--optical-depth auto|exact|propagated] [--march-step S] [--transport-correction auto|off|on]
+//             [--near-light N]
+// --near-light N scatters the first collisions of the cells within N + 1/2 grid steps of the light
+// (per axis) by virtual point lights (InitialApproximationOptions::nearLightCells; one rank only).
 // --slabs N [--halo-period K] runs N slabs in threads exchanging every K iterations (rte::RunSlabs,
 // the distributed algorithm; the direct term and its bookkeeping are one rank's).
 // --refine F solves on the grid refined F times per axis (rte::ResampleScene: the same box,
@@ -58,6 +61,7 @@ int main(int argc, char** argv)
   rte::MediaGuess guess = rte::MediaGuess::Diffusion;
   rte::OpticalDepthMethod opticalDepth = rte::OpticalDepthMethod::Auto;
   double marchStep = 0.5;
+  int nearLight = -1;
   std::string medium, out, json, backendName = "CPU";
   for (int i = 1; i < argc; ++i)
   {
@@ -115,6 +119,8 @@ int main(int argc, char** argv)
     }
     else if (a == "--bootstrap")
       bootstrap = true;
+    else if (a == "--near-light")
+      need(1), nearLight = std::atoi(argv[++i]);
     else if (a == "--guess")
     {
       need(1);
@@ -214,6 +220,12 @@ int main(int argc, char** argv)
   po.initial.guess = guess;
   po.initial.opticalDepth = opticalDepth;
   po.initial.rayMarchStep = marchStep;
+  po.initial.nearLightCells = nearLight;
+  if (nearLight >= 0 && slabs > 1)
+  {
+    std::fprintf(stderr, "--near-light runs on one rank only (not with --slabs %d)\n", slabs);
+    return 2;
+  }
   if (slabs < 1 || haloPeriod < 1)
   {
     std::fprintf(stderr, "--slabs %d and --halo-period %d must both be >= 1\n", slabs, haloPeriod);
@@ -234,7 +246,8 @@ int main(int argc, char** argv)
     return 1;
   }
   std::vector<float> media =
-    rte::OutputMediaFluence(r.problem, r.radiance, r.report.iterations, &r.initial.diffusionFluence);
+    rte::OutputMediaFluence(r.problem, r.radiance, r.report.iterations, &r.initial.diffusionFluence,
+                            &r.initial.nearLightFluence);
   const double scale = r.problem.FluenceScale();
   std::string description = backend->Description();
   rte::IterationReport report = r.report;
@@ -280,6 +293,10 @@ int main(int argc, char** argv)
                 r.initial.bootstrapped ? ", bootstrapped" : "");
   else if (!r.initial.guessNote.empty())
     std::printf("media guess: %s\n", r.initial.guessNote.c_str());
+  if (nearLight >= 0)
+    std::printf("near-light scattering: %d virtual lights, %.1f %% of the scattered power%s%s\n",
+                r.initial.nearLightVirtualLights, 100.0 * r.initial.nearLightScatteredFraction,
+                r.initial.nearLightNote.empty() ? "" : "; ", r.initial.nearLightNote.c_str());
   std::printf("%s: %d iterations (%s, residual %.2e), initial %.3f s, total %.3f s\n",
               description.c_str(), report.iterations, rte::StopReasonName(report.reason),
               report.residual, r.initialSeconds, seconds);
@@ -309,7 +326,9 @@ int main(int argc, char** argv)
       << rte::MediaGuessName(r.initial.guessUsed) << "\", \"bootstrapped\": "
       << (r.initial.bootstrapped ? "true" : "false") << ", \"diffusion_iterations\": "
       << r.initial.diffusionIterations << ", \"diffusion_seconds\": " << r.initial.diffusionSeconds
-      << "}\n";
+      << ", \"near_light_cells\": " << nearLight << ", \"near_light_virtual_lights\": "
+      << r.initial.nearLightVirtualLights << ", \"near_light_scattered_fraction\": "
+      << r.initial.nearLightScatteredFraction << "}\n";
   }
   return 0;
 }

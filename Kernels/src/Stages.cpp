@@ -75,17 +75,19 @@ std::vector<double> CollidedPowerAllLights(const Problem& problem,
   return total;
 }
 
-void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opticalDepth,
-                           RadianceField& source, std::vector<double>* scattered)
+namespace
+{
+// The collided source Q of lights at `lights` whose collisions per stored cell are `collided`
+// (one vector per light): each cell's albedo x collided power, shared among the 12 directions by
+// the phase function from the light's direction. `scattered` (optional): albedo x the collided
+// power per cell, summed over the lights.
+void BuildCollidedSource(const Problem& problem, const std::vector<RteLight>& lights,
+                         const std::vector<std::vector<double>>& collided, RadianceField& source,
+                         std::vector<double>* scattered)
 {
   const RteLattice& lat = problem.lattice;
   const std::size_t n = problem.StoredPoints();
-  const int numLights = static_cast<int>(problem.lights.size());
-  std::vector<std::vector<double>> collided(static_cast<std::size_t>(numLights));
-  for (int l = 0; l < numLights; ++l)
-  {
-    collided[l] = CollidedPower(problem, opticalDepth, l).power;
-  }
+  const int numLights = static_cast<int>(lights.size());
   source.Resize(n);
   const std::vector<char> scatters = ScatteringCells(problem);
   if (scattered)
@@ -130,7 +132,7 @@ void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opt
             continue;
           // the shares of the 12 directions: the phase function from the light's direction
           float weight[RTE_NUM_DIRS];
-          const RteLight& light = problem.lights[l];
+          const RteLight& light = lights[l];
           const RteVec3 rel = rteSub(x, rteVec3(light.x, light.y, light.z));
           const float r = rteLength(rel);
           if (std::fabs(gamma) < 1e-6f || !(r > 0.0f))
@@ -150,6 +152,17 @@ void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opt
         for (int d = 0; d < RTE_NUM_DIRS; ++d)
           source.data[d * n + p] = static_cast<float>(q[d]);
       }
+}
+} // namespace
+
+void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opticalDepth,
+                           RadianceField& source, std::vector<double>* scattered)
+{
+  const int numLights = static_cast<int>(problem.lights.size());
+  std::vector<std::vector<double>> collided(static_cast<std::size_t>(numLights));
+  for (int l = 0; l < numLights; ++l)
+    collided[l] = CollidedPower(problem, opticalDepth, l).power;
+  BuildCollidedSource(problem, problem.lights, collided, source, scattered);
 }
 
 const char* MediaGuessName(MediaGuess guess)
@@ -203,6 +216,108 @@ std::vector<float> BuildMarchFieldLayers(const Problem& problem)
 
 namespace
 {
+// Near-light scattering (InitialApproximationOptions::nearLightCells): the collided source with
+// the first collisions of the cells near each light moved onto virtual point lights (one per
+// cell, at its centre, of the cell's scattered power), whose direct light is marched by the
+// backend as the real lights' is; the lattice's source keeps the far collisions of the real
+// lights and takes the virtual lights' collisions (the second collisions); their uncollided
+// light is the near-light fluence (cell averages, collided power / (sigma_t V)). Whole grid only.
+Status NearLightScattering(Backend& backend, const Problem& problem,
+                           const std::vector<float>& marchField,
+                           const InitialApproximationOptions& run, int cells,
+                           InitialApproximationResult& result, std::vector<double>& scattered)
+{
+  const RteLattice& lat = problem.lattice;
+  const std::size_t n = problem.StoredPoints();
+  const int numLights = static_cast<int>(problem.lights.size());
+  std::vector<std::vector<double>> collided(static_cast<std::size_t>(numLights));
+  for (int l = 0; l < numLights; ++l)
+    collided[l] = CollidedPower(problem, result.opticalDepth, l).power;
+  const std::vector<char> scatters = ScatteringCells(problem);
+  // the virtual lights: one per near cell, the scattered power of every light's collisions there
+  std::vector<double> virtualPower(n, 0.0);
+  std::vector<std::size_t> virtualCells;
+  double total = 0.0, moved = 0.0;
+  const double reach = cells + 0.5 + 1e-6; // grid steps
+  for (int l = 0; l < numLights; ++l)
+  {
+    for (std::size_t p = 0; p < n; ++p)
+      if (scatters[p])
+        total += problem.albedo[p] * collided[l][p];
+    const RteLight& light = problem.lights[l];
+    const double c[3] = { light.x / lat.sx, light.y / lat.sy, light.z / lat.sz };
+    int lo[3], hi[3];
+    const int dims[3] = { lat.nx, lat.ny, lat.nz };
+    for (int a = 0; a < 3; ++a)
+    {
+      lo[a] = std::max(0, static_cast<int>(std::ceil(c[a] - reach)));
+      hi[a] = std::min(dims[a] - 1, static_cast<int>(std::floor(c[a] + reach)));
+    }
+    for (int k = lo[2]; k <= hi[2]; ++k)
+      for (int j = lo[1]; j <= hi[1]; ++j)
+        for (int i = lo[0]; i <= hi[0]; ++i)
+        {
+          const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+          const double s = problem.albedo[p] * collided[l][p];
+          if (!scatters[p] || !(s > 0.0))
+            continue;
+          if (virtualPower[p] == 0.0)
+            virtualCells.push_back(p);
+          virtualPower[p] += s;
+          moved += s;
+          collided[l][p] = 0.0; // its scattering is the virtual light's
+        }
+  }
+  result.nearLightFluence.assign(n, 0.0f);
+  std::vector<RteLight> lights(problem.lights);
+  std::vector<std::vector<double>> sources(collided);
+  // march the virtual lights a few at a time (the optical depths take a value per light and point)
+  const std::size_t batch = 4;
+  const double volume = static_cast<double>(lat.sx) * lat.sy * lat.sz;
+  for (std::size_t b0 = 0; b0 < virtualCells.size(); b0 += batch)
+  {
+    Problem vp = problem;
+    vp.lights.clear();
+    for (std::size_t v = b0; v < std::min(virtualCells.size(), b0 + batch); ++v)
+    {
+      const std::size_t p = virtualCells[v];
+      const std::size_t i = p % lat.nx, j = (p / lat.nx) % lat.ny, k = p / problem.LayerPoints();
+      RteLight vl;
+      vl.x = static_cast<float>(i * lat.sx);
+      vl.y = static_cast<float>(j * lat.sy);
+      vl.z = static_cast<float>((k + lat.kGlobal) * lat.sz);
+      vl.intensity = static_cast<float>(virtualPower[p] / (4.0 * M_PI));
+      vp.lights.push_back(vl);
+    }
+    InitialApproximationOptions vo = run;
+    vo.directTermOnly = true;
+    InitialApproximationResult vr;
+    Status st = backend.InitialApproximation(vp, marchField, vo, vr, ProgressFunction());
+    if (!st)
+      return st;
+    for (int v = 0; v < static_cast<int>(vp.lights.size()); ++v)
+    {
+      std::vector<double> c = CollidedPower(vp, vr.opticalDepth, v).power;
+      for (std::size_t p = 0; p < n; ++p)
+      {
+        const double sigmaT = problem.extinction[p];
+        if (sigmaT > 0.0)
+          result.nearLightFluence[p] += static_cast<float>(c[p] / (sigmaT * volume));
+      }
+      lights.push_back(vp.lights[v]);
+      sources.push_back(std::move(c));
+    }
+    // the uncollided light in vacuum cells: the point values
+    for (std::size_t p = 0; p < n; ++p)
+      if (!(problem.extinction[p] > 0.0f))
+        result.nearLightFluence[p] += vr.directFluence[p];
+  }
+  BuildCollidedSource(problem, lights, sources, result.source, &scattered);
+  result.nearLightVirtualLights = static_cast<int>(virtualCells.size());
+  result.nearLightScatteredFraction = total > 0.0 ? moved / total : 0.0;
+  return Status::Success();
+}
+
 Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem,
                                const std::vector<float>& marchField,
                                const InitialApproximationOptions& options,
@@ -261,7 +376,21 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   }
   result.opticalDepthUsed = run.opticalDepth;
   std::vector<double> scattered;
-  ComputeCollidedSource(problem, result.opticalDepth, result.source, &scattered);
+  result.nearLightFluence.clear();
+  result.nearLightVirtualLights = 0;
+  result.nearLightScatteredFraction = 0.0;
+  result.nearLightNote.clear();
+  if (options.nearLightCells >= 0 && !StoresWholeGrid(problem))
+    result.nearLightNote = "near-light scattering needs the whole grid on one rank: left off on this slab";
+  if (options.nearLightCells >= 0 && StoresWholeGrid(problem))
+  {
+    st = NearLightScattering(backend, problem, marchField, run, options.nearLightCells, result,
+                             scattered);
+    if (!st)
+      return st;
+  }
+  else
+    ComputeCollidedSource(problem, result.opticalDepth, result.source, &scattered);
   result.scatteredPower.assign(scattered.begin(), scattered.end());
   result.guessUsed = MediaGuess::Analytic;
   result.bootstrapped = false;
@@ -1032,12 +1161,19 @@ std::vector<float> MediaFluence(const Problem& problem, const RadianceField& rad
 }
 
 std::vector<float> OutputMediaFluence(const Problem& problem, const RadianceField& radiance,
-                                      int iterations, const std::vector<float>* diffusionFluence)
+                                      int iterations, const std::vector<float>* diffusionFluence,
+                                      const std::vector<float>* nearLightFluence)
 {
+  std::vector<float> out;
   if (iterations == 0 && diffusionFluence && diffusionFluence->size() == problem.StoredPoints() &&
       !diffusionFluence->empty())
-    return *diffusionFluence;
-  return MediaFluence(problem, radiance);
+    out = *diffusionFluence;
+  else
+    out = MediaFluence(problem, radiance);
+  if (nearLightFluence && nearLightFluence->size() == out.size())
+    for (std::size_t p = 0; p < out.size(); ++p)
+      out[p] += (*nearLightFluence)[p];
+  return out;
 }
 
 double MediaAbsorbedPower(const Problem& problem, const std::vector<float>& mediaFluence)

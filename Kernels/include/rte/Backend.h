@@ -64,6 +64,14 @@ struct InitialApproximationOptions
   // falls on the correction only. Implies guess = Diffusion. Off by default: with the midpoint
   // update it is less accurate than the diffusion solve alone (docs/Accuracy.md).
   bool bootstrap = false;
+  // Near-light scattering (issue 13, docs/Accuracy.md "Ray effects"): the first collisions in the
+  // cells around each light (those whose centres lie within nearLightCells + 1/2 grid steps of
+  // the light along every axis: 0 the light's own cell, or the 8 around a cell corner) are
+  // scattered by virtual isotropic point lights at the cells' centres, whose light is marched
+  // exactly like the direct term's (no ray effects) and added to the media term's fluence
+  // (`nearLightFluence`); only their collisions enter the lattice's source. Negative: off. One
+  // rank (the whole grid) only, for now: on a slab it is left off with a note.
+  int nearLightCells = -1;
 };
 
 // Results per stored lattice point, in solver units.
@@ -82,6 +90,14 @@ struct InitialApproximationResult
   double diffusionSeconds = 0.0;
   std::vector<float> diffusionFluence; // phi of the diffusion solve per stored point
   std::vector<float> scatteredPower;   // albedo x the collided power per stored point (its source)
+  // Near-light scattering (options.nearLightCells >= 0): the once-scattered fluence of the
+  // collisions near the lights (cell averages, solver units; empty when off), part of the media
+  // term (OutputMediaFluence adds it), how many virtual lights carried it, their share of the
+  // scattered power, and why it was not applied when it was asked for
+  std::vector<float> nearLightFluence;
+  int nearLightVirtualLights = 0;
+  double nearLightScatteredFraction = 0.0;
+  std::string nearLightNote;
 };
 
 // How the in-scattering along a step is evaluated (rteTransportUpdate in Physics.h).

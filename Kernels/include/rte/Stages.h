@@ -152,8 +152,10 @@ std::vector<float> MediaFluence(const Problem& problem, const RadianceField& rad
 // iterated (`iterations` == 0: MediaFluence of its P1 radiance would average each point with its
 // upstream neighbours, a third low at the vacuum boundary and smoothed next to the light), else
 // MediaFluence(problem, radiance). `diffusionFluence` may be null or empty (no diffusion solve).
+// `nearLightFluence` (InitialApproximationResult::nearLightFluence; null or empty: none) is added.
 std::vector<float> OutputMediaFluence(const Problem& problem, const RadianceField& radiance,
-                                      int iterations, const std::vector<float>* diffusionFluence);
+                                      int iterations, const std::vector<float>* diffusionFluence,
+                                      const std::vector<float>* nearLightFluence = nullptr);
 // sigma_a * mediaFluence * V summed over the owned points (world power units).
 double MediaAbsorbedPower(const Problem& problem, const std::vector<float>& mediaFluence);
 
