@@ -30,8 +30,9 @@ add_test(NAME Reference.MCXScenes.CPU COMMAND "${RTE_SYSTEM_PYTHON}"
   --backend CPU --check --work "${CMAKE_CURRENT_BINARY_DIR}/mcx_scenes_cpu")
 set_tests_properties(Reference.MCXScenes.CPU PROPERTIES LABELS "reference;accuracy" TIMEOUT 900)
 # The same scenes with the media term from the diffusion solve alone (InitialApproximation's
-# guess, no iteration) and with the iteration bootstrapped from it (rte/Diffusion.h).
-foreach (mode diffusion bootstrap)
+# guess, no iteration), with the iteration bootstrapped from it (rte/Diffusion.h), and with the
+# first collisions of the light's own cell scattered by virtual point lights (near_light).
+foreach (mode diffusion bootstrap near_light)
   add_test(NAME Reference.MCXScenes.${mode}.CPU COMMAND "${RTE_SYSTEM_PYTHON}"
     "${CMAKE_CURRENT_SOURCE_DIR}/Python/check_mcx_scenes.py" --solver "$<TARGET_FILE:rte_solve>"
     --backend CPU --mode ${mode} --check --work "${CMAKE_CURRENT_BINARY_DIR}/mcx_scenes_${mode}_cpu")

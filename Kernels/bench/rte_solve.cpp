@@ -8,7 +8,7 @@
 //             [--optical-depth auto|exact|propagated] [--march-step S] [--transport-correction auto|off|on]
 //             [--near-light N]
 // --near-light N scatters the first collisions of the cells within N + 1/2 grid steps of the light
-// (per axis) by virtual point lights (InitialApproximationOptions::nearLightCells; one rank only).
+// (per axis) by virtual point lights (InitialApproximationOptions::nearLightCells).
 // --slabs N [--halo-period K] runs N slabs in threads exchanging every K iterations (rte::RunSlabs,
 // the distributed algorithm; the direct term and its bookkeeping are one rank's).
 // --refine F solves on the grid refined F times per axis (rte::ResampleScene: the same box,
@@ -221,11 +221,6 @@ int main(int argc, char** argv)
   po.initial.opticalDepth = opticalDepth;
   po.initial.rayMarchStep = marchStep;
   po.initial.nearLightCells = nearLight;
-  if (nearLight >= 0 && slabs > 1)
-  {
-    std::fprintf(stderr, "--near-light runs on one rank only (not with --slabs %d)\n", slabs);
-    return 2;
-  }
   if (slabs < 1 || haloPeriod < 1)
   {
     std::fprintf(stderr, "--slabs %d and --halo-period %d must both be >= 1\n", slabs, haloPeriod);

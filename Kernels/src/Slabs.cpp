@@ -259,8 +259,20 @@ Status PrepareSlabs(const Scene& scene, const SlabRunOptions& opt, std::vector<S
   }
   if (n > 1)
   {
-    // the diffusion guess needs the whole grid: every slab takes part (rte::ApplyMediaGuess)
+    // near-light scattering sums the near cells' power over the slabs, and the diffusion guess
+    // needs the whole grid: every slab takes part (rte::ApplyNearLightScattering, ApplyMediaGuess)
     std::vector<std::unique_ptr<Communicator>> comms = CreateThreadCommunicators(n);
+    OnEverySlab(n, [&](int s) {
+      const Clock::time_point t0 = Clock::now();
+      statuses[s] = ApplyNearLightScattering(*states[s].backend, states[s].problem, march,
+                                             opt.pipeline.initial, states[s].initial, comms[s].get());
+      result.slabs[s].initialSeconds += Since(t0);
+    });
+    st = FirstFailure(statuses);
+    if (!st)
+    {
+      return st;
+    }
     OnEverySlab(n, [&](int s) {
       const Clock::time_point t0 = Clock::now();
       statuses[s] = ApplyMediaGuess(states[s].problem, opt.pipeline.initial, states[s].initial,
@@ -316,7 +328,8 @@ Status IterateSlabs(std::vector<SlabState>& states, const IterationOptions& opti
   for (int s = 0; s < n; ++s)
   {
     const Problem& p = states[s].problem;
-    Scatter(p, OutputMediaFluence(p, radiance[s], reports[s].iterations, &states[s].initial.diffusionFluence),
+    Scatter(p, OutputMediaFluence(p, radiance[s], reports[s].iterations, &states[s].initial.diffusionFluence,
+                                  &states[s].initial.nearLightFluence),
             p.FluenceScale(), result.mediaFluence);
   }
   return Status::Success();

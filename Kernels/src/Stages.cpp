@@ -9,6 +9,7 @@
 #include "BackendCommon.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -225,7 +226,8 @@ namespace
 Status NearLightScattering(Backend& backend, const Problem& problem,
                            const std::vector<float>& marchField,
                            const InitialApproximationOptions& run, int cells,
-                           InitialApproximationResult& result, std::vector<double>& scattered)
+                           Communicator* communicator, InitialApproximationResult& result,
+                           std::vector<double>& scattered)
 {
   const RteLattice& lat = problem.lattice;
   const std::size_t n = problem.StoredPoints();
@@ -234,38 +236,79 @@ Status NearLightScattering(Backend& backend, const Problem& problem,
   for (int l = 0; l < numLights; ++l)
     collided[l] = CollidedPower(problem, result.opticalDepth, l).power;
   const std::vector<char> scatters = ScatteringCells(problem);
-  // the virtual lights: one per near cell, the scattered power of every light's collisions there
-  std::vector<double> virtualPower(n, 0.0);
-  std::vector<std::size_t> virtualCells;
-  double total = 0.0, moved = 0.0;
+  // Each light's box of near cells (global indices). A slab sums the scattered power of the
+  // cells it owns; the sums over the ranks give every rank the same virtual lights, in the same
+  // order (light, then cell).
   const double reach = cells + 0.5 + 1e-6; // grid steps
+  const int dims[3] = { lat.nx, lat.ny, problem.grid.dims[2] };
+  std::vector<std::array<int, 6>> boxes(static_cast<std::size_t>(numLights));
+  std::vector<std::size_t> offset(static_cast<std::size_t>(numLights) + 1, 0);
   for (int l = 0; l < numLights; ++l)
   {
-    for (std::size_t p = 0; p < n; ++p)
-      if (scatters[p])
-        total += problem.albedo[p] * collided[l][p];
     const RteLight& light = problem.lights[l];
     const double c[3] = { light.x / lat.sx, light.y / lat.sy, light.z / lat.sz };
-    int lo[3], hi[3];
-    const int dims[3] = { lat.nx, lat.ny, lat.nz };
+    std::array<int, 6>& box = boxes[l];
+    std::size_t count = 1;
     for (int a = 0; a < 3; ++a)
     {
-      lo[a] = std::max(0, static_cast<int>(std::ceil(c[a] - reach)));
-      hi[a] = std::min(dims[a] - 1, static_cast<int>(std::floor(c[a] + reach)));
+      box[2 * a] = std::max(0, static_cast<int>(std::ceil(c[a] - reach)));
+      box[2 * a + 1] = std::min(dims[a] - 1, static_cast<int>(std::floor(c[a] + reach)));
+      count *= box[2 * a + 1] >= box[2 * a] ? static_cast<std::size_t>(box[2 * a + 1] - box[2 * a] + 1) : 0;
     }
-    for (int k = lo[2]; k <= hi[2]; ++k)
-      for (int j = lo[1]; j <= hi[1]; ++j)
-        for (int i = lo[0]; i <= hi[0]; ++i)
+    offset[l + 1] = offset[l] + count;
+  }
+  // per near cell: its scattered power, then the total scattered power of all cells
+  std::vector<double> sums(offset[numLights] + 1, 0.0);
+  const int ownedBegin = lat.kGlobal + lat.kBegin, ownedEnd = lat.kGlobal + lat.kEnd;
+  for (int l = 0; l < numLights; ++l)
+  {
+    for (int k = lat.kBegin; k < lat.kEnd; ++k)
+      for (std::size_t q = 0; q < problem.LayerPoints(); ++q)
+      {
+        const std::size_t p = static_cast<std::size_t>(k) * problem.LayerPoints() + q;
+        if (scatters[p])
+          sums.back() += problem.albedo[p] * collided[l][p];
+      }
+    const std::array<int, 6>& box = boxes[l];
+    std::size_t b = offset[l];
+    for (int kg = box[4]; kg <= box[5]; ++kg)
+      for (int j = box[2]; j <= box[3]; ++j)
+        for (int i = box[0]; i <= box[1]; ++i, ++b)
         {
-          const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
-          const double s = problem.albedo[p] * collided[l][p];
-          if (!scatters[p] || !(s > 0.0))
+          const int k = kg - lat.kGlobal; // stored layer
+          if (k < 0 || k >= lat.nz)
             continue;
-          if (virtualPower[p] == 0.0)
-            virtualCells.push_back(p);
-          virtualPower[p] += s;
-          moved += s;
-          collided[l][p] = 0.0; // its scattering is the virtual light's
+          const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+          const double sp = problem.albedo[p] * collided[l][p];
+          if (!scatters[p] || !(sp > 0.0))
+            continue;
+          if (kg >= ownedBegin && kg < ownedEnd)
+            sums[b] = sp;
+          collided[l][p] = 0.0; // its scattering is the virtual light's (ghost copies too)
+        }
+  }
+  if (communicator && communicator->Size() > 1 &&
+      !communicator->AllReduceSum(sums.data(), static_cast<int>(sums.size())))
+    return Status::Error(ErrorCode::CommunicationError, "near-light scattering: summing the near cells' power failed");
+  std::vector<RteLight> virtuals;
+  double moved = 0.0;
+  for (int l = 0; l < numLights; ++l)
+  {
+    const std::array<int, 6>& box = boxes[l];
+    std::size_t b = offset[l];
+    for (int kg = box[4]; kg <= box[5]; ++kg)
+      for (int j = box[2]; j <= box[3]; ++j)
+        for (int i = box[0]; i <= box[1]; ++i, ++b)
+        {
+          if (!(sums[b] > 0.0))
+            continue;
+          moved += sums[b];
+          RteLight vl;
+          vl.x = static_cast<float>(i * lat.sx);
+          vl.y = static_cast<float>(j * lat.sy);
+          vl.z = static_cast<float>(kg * lat.sz);
+          vl.intensity = static_cast<float>(sums[b] / (4.0 * M_PI));
+          virtuals.push_back(vl);
         }
   }
   result.nearLightFluence.assign(n, 0.0f);
@@ -274,21 +317,11 @@ Status NearLightScattering(Backend& backend, const Problem& problem,
   // march the virtual lights a few at a time (the optical depths take a value per light and point)
   const std::size_t batch = 4;
   const double volume = static_cast<double>(lat.sx) * lat.sy * lat.sz;
-  for (std::size_t b0 = 0; b0 < virtualCells.size(); b0 += batch)
+  for (std::size_t b0 = 0; b0 < virtuals.size(); b0 += batch)
   {
     Problem vp = problem;
-    vp.lights.clear();
-    for (std::size_t v = b0; v < std::min(virtualCells.size(), b0 + batch); ++v)
-    {
-      const std::size_t p = virtualCells[v];
-      const std::size_t i = p % lat.nx, j = (p / lat.nx) % lat.ny, k = p / problem.LayerPoints();
-      RteLight vl;
-      vl.x = static_cast<float>(i * lat.sx);
-      vl.y = static_cast<float>(j * lat.sy);
-      vl.z = static_cast<float>((k + lat.kGlobal) * lat.sz);
-      vl.intensity = static_cast<float>(virtualPower[p] / (4.0 * M_PI));
-      vp.lights.push_back(vl);
-    }
+    vp.lights.assign(virtuals.begin() + static_cast<std::ptrdiff_t>(b0),
+                     virtuals.begin() + static_cast<std::ptrdiff_t>(std::min(virtuals.size(), b0 + batch)));
     InitialApproximationOptions vo = run;
     vo.directTermOnly = true;
     InitialApproximationResult vr;
@@ -313,8 +346,8 @@ Status NearLightScattering(Backend& backend, const Problem& problem,
         result.nearLightFluence[p] += vr.directFluence[p];
   }
   BuildCollidedSource(problem, lights, sources, result.source, &scattered);
-  result.nearLightVirtualLights = static_cast<int>(virtualCells.size());
-  result.nearLightScatteredFraction = total > 0.0 ? moved / total : 0.0;
+  result.nearLightVirtualLights = static_cast<int>(virtuals.size());
+  result.nearLightScatteredFraction = sums.back() > 0.0 ? moved / sums.back() : 0.0;
   return Status::Success();
 }
 
@@ -381,11 +414,12 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   result.nearLightScatteredFraction = 0.0;
   result.nearLightNote.clear();
   if (options.nearLightCells >= 0 && !StoresWholeGrid(problem))
-    result.nearLightNote = "near-light scattering needs the whole grid on one rank: left off on this slab";
+    result.nearLightNote = "near-light scattering of a slab needs the ranks' communicator "
+                           "(ApplyNearLightScattering): not applied";
   if (options.nearLightCells >= 0 && StoresWholeGrid(problem))
   {
-    st = NearLightScattering(backend, problem, marchField, run, options.nearLightCells, result,
-                             scattered);
+    st = NearLightScattering(backend, problem, marchField, run, options.nearLightCells, nullptr,
+                             result, scattered);
     if (!st)
       return st;
   }
@@ -459,6 +493,29 @@ Status GatherWholeProblem(const Problem& problem, Communicator& communicator,
   return Status::Success();
 }
 } // namespace
+
+Status ApplyNearLightScattering(Backend& backend, const Problem& problem,
+                                const std::vector<float>& marchField,
+                                const InitialApproximationOptions& options,
+                                InitialApproximationResult& result, Communicator* communicator)
+{
+  const bool distributed = communicator && communicator->Size() > 1;
+  // a whole grid had it in RunInitialApproximation; every rank of a distributed run enters
+  if (options.nearLightCells < 0 || (!distributed && StoresWholeGrid(problem)))
+    return Status::Success();
+  if (!distributed)
+    return Status::Success(); // a slab without a communicator: RunInitialApproximation's note stands
+  InitialApproximationOptions run = options;
+  run.opticalDepth = result.opticalDepthUsed;
+  std::vector<double> scattered;
+  Status st = NearLightScattering(backend, problem, marchField, run, options.nearLightCells,
+                                  communicator, result, scattered);
+  if (!st)
+    return st;
+  result.scatteredPower.assign(scattered.begin(), scattered.end());
+  result.nearLightNote.clear();
+  return Status::Success();
+}
 
 Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions& options,
                        InitialApproximationResult& result, Communicator* communicator)

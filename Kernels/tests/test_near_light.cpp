@@ -9,9 +9,14 @@
 //     midpoint rule over each cell) at r = 3, 5, 8 on the axes and diagonals, to 1 %;
 //  3. conservation: the virtual lights' collisions (sigma_t phi_1 V summed) equal their power
 //     (nothing escapes from the centre of a cube 12 mean free paths across: e^-12), and the
-//     lattice's scattered source lost exactly the absorbed part of them (1 - albedo), to 1e-3.
+//     lattice's scattered source lost exactly the absorbed part of them (1 - albedo), to 1e-3;
+//  4. distributed: a light at a cell corner on the boundary between two slabs (its 8 near cells
+//     in both), 2 and 3 slabs at K = 1 and 4 against one slab, media fluence to 1e-5, and the
+//     off setting differs (the option reaches the slabs).
 #include "Check.h"
 #include "rte/Backend.h"
+#include "rte/Compare.h"
+#include "rte/Slabs.h"
 #include "rte/Stages.h"
 
 #include <cmath>
@@ -155,5 +160,41 @@ int main()
               lost, expectLost);
   RTE_CHECK(std::fabs(lost - expectLost) <= 1e-3, "scattered source lost %.6f, expected %.6f", lost, expectLost);
   std::printf("worst once-scattered error %.2e\n", worst);
+  // 4. slabs: 24 layers split 12 / 12 (2 slabs) and 8 / 8 / 8 (3 slabs); the light at z 11.5
+  {
+    rte::Scene scene = rtetest::Cube(24, 1.0, 0.9);
+    scene.lights[0].position = { { 11.5, 11.5, 11.5 } };
+    rte::SlabRunOptions one;
+    one.slabs = 1;
+    one.pipeline.initial.nearLightCells = 0;
+    one.pipeline.iteration.tolerance = 1e-7;
+    one.pipeline.iteration.maxIterations = 5000;
+    rte::SlabRunResult r1, off;
+    rte::Status st = rte::RunSlabs(scene, one, r1);
+    RTE_CHECK(st.Ok(), "1 slab: %s", st.message.c_str());
+    rte::SlabRunOptions o0 = one;
+    o0.pipeline.initial.nearLightCells = -1;
+    st = rte::RunSlabs(scene, o0, off);
+    RTE_CHECK(st.Ok(), "1 slab, off: %s", st.message.c_str());
+    const double change = rte::RelativeL2(off.mediaFluence, r1.mediaFluence);
+    std::printf("1 slab: near-light scattering changes the media fluence by %.2e (relative L2)\n", change);
+    for (const auto& cfg : { std::make_pair(2, 1), std::make_pair(3, 1), std::make_pair(2, 4) })
+    {
+      rte::SlabRunOptions o = one;
+      o.slabs = cfg.first;
+      o.pipeline.iteration.haloExchangePeriod = cfg.second;
+      rte::SlabRunResult rs, rsOff;
+      st = rte::RunSlabs(scene, o, rs);
+      RTE_CHECK(st.Ok(), "%d slabs: %s", cfg.first, st.message.c_str());
+      if (!st)
+        continue;
+      const double diff = rte::RelativeL2(rs.mediaFluence, r1.mediaFluence);
+      std::printf("%d slabs, K = %d: media fluence differs from 1 slab by %.2e (tolerance 1e-5)\n",
+                  cfg.first, cfg.second, diff);
+      RTE_CHECK(diff <= 1e-5, "%d slabs, K = %d: %.2e from 1 slab", cfg.first, cfg.second, diff);
+      RTE_CHECK(diff < 0.01 * change, "%d slabs: the difference %.2e is not far below the option's effect %.2e",
+                cfg.first, diff, change);
+    }
+  }
   return RTE_TEST_RESULT();
 }

@@ -43,6 +43,9 @@ MODES = {
     "bootstrap": ["--bootstrap"],
     # the FCC iteration from the analytic guess of eqs. 8-9 (the same fixed point as "iterated")
     "analytic": ["--guess", "analytic"],
+    # the FCC iteration with the first collisions in the light's own cell(s) scattered by virtual
+    # point lights (InitialApproximationOptions::nearLightCells 0: rte_solve --near-light 0)
+    "near_light": ["--near-light", "0"],
 }
 # mode -> scene -> (l2, mean_rel, |absorbed|) regression bounds, set on 2026-12-15 from the CPU
 # backend's runs (docs/accuracy/mcx_scenes_<mode>.json) at about 1.25x the measured errors, and
@@ -76,6 +79,20 @@ BOUNDS["diffusion"] = {
     "void_near_light": (0.11, 0.18, 0.01),
     "smoke_thin": (0.069, 0.124, 0.07),
     "fog_thin_g06": (0.47, 0.78, 0.65),
+}
+# near_light: set on 2026-12-18 (docs/accuracy/mcx_near_light0_iterated.json), about 1.25x
+BOUNDS["near_light"] = {
+    "albedo050": (0.21, 0.88, 0.01),
+    "albedo090": (0.12, 1.56, 0.01),
+    "albedo099": (0.20, 0.49, 0.03),
+    "inclusion": (0.22, 1.23, 0.037),
+    "light_outside": (0.22, 0.35, 0.10),
+    "thin_albedo090": (0.142, 0.13, 0.01),
+    "tissue_g09": (0.127, 0.39, 0.01),
+    "two_layers": (0.132, 0.423, 0.01),
+    "void_near_light": (0.23, 1.32, 0.01),
+    "smoke_thin": (0.097, 0.175, 0.011),
+    "fog_thin_g06": (0.36, 0.39, 0.057),
 }
 BOUNDS["bootstrap"] = {
     "albedo050": (0.49, 1.25, 0.01),

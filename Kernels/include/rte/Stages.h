@@ -51,6 +51,16 @@ Status RunInitialApproximation(Backend& backend, const Problem& problem,
                                InitialApproximationResult& result,
                                const ProgressFunction& progress = ProgressFunction());
 
+// Near-light scattering (InitialApproximationOptions::nearLightCells) of a slab of a distributed
+// run, collective: every rank calls it after RunInitialApproximation (which applies it itself
+// on a whole grid and leaves a slab to this call) and before ApplyMediaGuess; the near cells'
+// power is summed over the ranks, so every rank marches the same virtual lights. No-op when the
+// option is off, on a whole grid, or without a communicator of more than one rank.
+Status ApplyNearLightScattering(Backend& backend, const Problem& problem,
+                                const std::vector<float>& marchField,
+                                const InitialApproximationOptions& options,
+                                InitialApproximationResult& result, Communicator* communicator);
+
 // The media guess of `options.guess` (and the bootstrap) from the result of the direct term:
 // the numerical diffusion solve (rte/Diffusion.h) replaces the analytic guess. Called by
 // RunInitialApproximation when `problem` stores the whole grid. A distributed run (a slab per
