@@ -42,6 +42,7 @@ const char* const kSource = "Source";
 const char* const kMediaRadiance = "MediaRadiance";
 const char* const kMediaFluence = "MediaFluence";
 const char* const kDiffusionFluence = "DiffusionFluence";
+const char* const kNearLightFluence = "NearLightFluence";
 const char* const kTotalFluence = "TotalFluence";
 const char* const kLightPositions = "LightPositions";
 const char* const kLightPowers = "LightPowers";

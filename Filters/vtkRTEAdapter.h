@@ -36,6 +36,7 @@ extern const char* const kSource;        // 12 components: Q
 extern const char* const kMediaRadiance; // 12 components: L_m
 extern const char* const kMediaFluence;
 extern const char* const kDiffusionFluence;
+extern const char* const kNearLightFluence; // near-light scattering: the once-scattered fluence
 extern const char* const kTotalFluence;
 extern const char* const kLightPositions; // field data, 3 components per light
 extern const char* const kLightPowers;    // field data

@@ -365,8 +365,18 @@ struct vtkRTEFCCIteration::Run
         rtevtk::CopyValues(d, diffusion.data(), this->Scale);
       }
     }
-    this->Media =
-      rte::OutputMediaFluence(this->Problem, this->Radiance, this->Report.iterations, &diffusion);
+    // near-light scattering: InitialApproximation's once-scattered fluence is part of the media term
+    std::vector<float> nearLight;
+    if (vtkDataArray* d = attr->GetArray(rtevtk::kNearLightFluence))
+    {
+      if (static_cast<std::size_t>(d->GetNumberOfTuples()) == n && d->GetNumberOfComponents() == 1)
+      {
+        nearLight.resize(n);
+        rtevtk::CopyValues(d, nearLight.data(), this->Scale);
+      }
+    }
+    this->Media = rte::OutputMediaFluence(this->Problem, this->Radiance, this->Report.iterations,
+      &diffusion, &nearLight);
     std::vector<float>& media = this->Media;
     if (this->Slab.parallel.distributed && n > 0)
     {

@@ -522,6 +522,13 @@ struct vtkRTEInitialApproximation::Run
         ": it must be 0 (Auto), 1 (Off) or 2 (On)";
       return false;
     }
+    if (F->NearLightCells < -1 || F->NearLightCells > rte::kMaxNearLightCells)
+    {
+      this->Message = "NearLightCells is " + std::to_string(F->NearLightCells) +
+        ": it must be -1 (off) to " + std::to_string(rte::kMaxNearLightCells) +
+        " (the cells within that many grid steps of a light, plus a half; each is a virtual light)";
+      return false;
+    }
     return true;
   }
 
@@ -601,11 +608,19 @@ struct vtkRTEInitialApproximation::Run
     this->Options.diffusionGuess = F->DiffusionGuess && this->Effects.diffusionGuess;
     this->Options.guess = static_cast<rte::MediaGuess>(F->MediaGuess);
     this->Options.bootstrap = F->Bootstrap && this->Effects.iterate;
+    this->Options.nearLightCells = this->Effects.iterate ? F->NearLightCells : -1;
     if (ok)
     {
       rte::Status st = rte::RunInitialApproximation(*this->Backend, this->Problem, march,
         this->Options, this->Result,
         rtevtk::MakeProgress(F, 0.0, 0.95, "Initial approximation: ray marching the lights"));
+      ok = st.Ok();
+      this->Message = st.message;
+    }
+    if (this->Slab.parallel.distributed && rtevtk::AgreeAll(this->Slab.parallel, ok))
+    {
+      rte::Status st = rte::ApplyNearLightScattering(*this->Backend, this->Problem, march,
+        this->Options, this->Result, &comm);
       ok = st.Ok();
       this->Message = st.message;
     }
@@ -666,8 +681,11 @@ struct vtkRTEInitialApproximation::Run
     }
     rtevtk::AddRadianceArray(attr, rtevtk::kSource, result.source, 0, n, scale);
     rtevtk::AddRadianceArray(attr, rtevtk::kMediaRadiance, result.mediaRadiance, 0, n, scale);
-    std::vector<float> media =
-      rte::OutputMediaFluence(problem, result.mediaRadiance, 0, &result.diffusionFluence);
+    std::vector<float> media = rte::OutputMediaFluence(problem, result.mediaRadiance, 0,
+      &result.diffusionFluence, &result.nearLightFluence);
+    attr->RemoveArray(rtevtk::kNearLightFluence);
+    if (result.nearLightFluence.size() == n && result.nearLightVirtualLights > 0)
+      rtevtk::AddArray(attr, rtevtk::kNearLightFluence, result.nearLightFluence.data(), n, 1, scale);
     std::vector<float> total(n);
     for (std::size_t p = 0; p < n; ++p)
       total[p] = media[p] + result.directFluence[p];
@@ -703,6 +721,8 @@ struct vtkRTEInitialApproximation::Run
     rtevtk::SetFieldString(fd, "MediaGuess", effects.iterate && this->Options.diffusionGuess
                              ? rte::MediaGuessName(result.guessUsed) : "None");
     rtevtk::SetFieldValue(fd, "Bootstrapped", result.bootstrapped ? 1 : 0);
+    rtevtk::SetFieldValue(fd, "NearLightVirtualLights", result.nearLightVirtualLights);
+    rtevtk::SetFieldValue(fd, "NearLightScatteredFraction", result.nearLightScatteredFraction);
     rtevtk::SetFieldValue(fd, "DiffusionIterations", result.diffusionIterations);
     rtevtk::SetFieldValue(fd, "DiffusionSeconds", result.diffusionSeconds);
     rtevtk::SetFieldString(fd, "Effects", rte::EffectsName(effects.chosen));
@@ -738,6 +758,14 @@ struct vtkRTEInitialApproximation::Run
       guess = "\n  media guess: the diffusion solve (" + std::to_string(result.diffusionIterations) +
         " conjugate-gradient iterations, " + seconds + " s)" +
         (result.bootstrapped ? "; the iteration is bootstrapped from it" : "");
+    }
+    if (result.nearLightVirtualLights > 0)
+    {
+      char share[32];
+      std::snprintf(share, sizeof(share), "%.1f", 100.0 * result.nearLightScatteredFraction);
+      guess += "\n  near-light scattering: " + std::to_string(result.nearLightVirtualLights) +
+        " virtual light(s) scatter the first collisions next to the lights (" + share +
+        " % of the scattered power; NearLightFluence)";
     }
     vtkOutputWindow::GetInstance()->DisplayText(
       ("RTEInitialApproximation: " + this->Effects.Report() + guess + "\n").c_str());
@@ -812,7 +840,8 @@ void vtkRTEInitialApproximation::PrintSelf(ostream& os, vtkIndent indent)
      << " " << this->LightPosition[2] << " LightPower: " << this->LightPower << "\n";
   os << indent << "AdditionalLights: " << this->GetNumberOfAdditionalLights() << "\n";
   os << indent << "RayMarchStep: " << this->RayMarchStep << " OpticalDepthMethod: "
-     << this->OpticalDepthMethod << " TransportCorrection: " << this->TransportCorrection << "\n";
+     << this->OpticalDepthMethod << " TransportCorrection: " << this->TransportCorrection
+     << " NearLightCells: " << this->NearLightCells << "\n";
   os << indent << "DiffusionGuess: " << this->DiffusionGuess << "\n";
   os << indent << "MediaGuess: " << this->MediaGuess << " Bootstrap: " << this->Bootstrap << "\n";
   os << indent << "Backend: " << this->Backend << "\n";

@@ -116,6 +116,20 @@ public:
   ///@}
 
   ///@{
+  /// Near-light scattering (rte::InitialApproximationOptions::nearLightCells): the first
+  /// collisions in the cells whose centres lie within NearLightCells + 1/2 grid steps of a light
+  /// (per axis) are scattered by virtual point lights at the cells' centres, whose light is ray
+  /// marched as the direct term is, instead of by the 12 lattice directions, which concentrate it
+  /// on 12 rays (ray effects). 0 (default): the light's own cell (1 virtual light on a lattice
+  /// point, 8 at a cell corner); 1: also its neighbours (27 or 64; each costs about one light's
+  /// march); -1 off. At most 4; other values are an error. Applied where the media term is
+  /// computed and a light lies in the medium; the once-scattered fluence is the output array
+  /// NearLightFluence, included in MediaFluence and TotalFluence and rendered (isotropically).
+  vtkSetMacro(NearLightCells, int);
+  vtkGetMacro(NearLightCells, int);
+  ///@}
+
+  ///@{
   /// How the media term is guessed (rte::MediaGuess): 0 Analytic (the paper's eqs. 8-9,
   /// infinite-medium diffusion with the local properties), 1 Diffusion (default: a numerical
   /// diffusion solve on the grid from the exact collided source, rte/Diffusion.h; distributed
@@ -190,6 +204,7 @@ protected:
   double RayMarchStep = 0.5;
   int OpticalDepthMethod = 0;
   int TransportCorrection = 0;
+  int NearLightCells = 0;
   bool DiffusionGuess = true;
   int MediaGuess = 1;
   bool Bootstrap = false;

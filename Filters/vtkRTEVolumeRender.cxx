@@ -214,7 +214,24 @@ struct vtkRTEVolumeRender::Run
                       "IncludeMediaTerm off for the direct term alone";
       return false;
     }
-    return rtevtk::ReadRadianceArray(attr, rtevtk::kMediaRadiance, this->S->scale, this->S->radiance, this->Message);
+    if (!rtevtk::ReadRadianceArray(attr, rtevtk::kMediaRadiance, this->S->scale, this->S->radiance, this->Message))
+      return false;
+    // near-light scattering: the once-scattered light of the virtual lights, rendered as an
+    // isotropic radiance phi / (4 pi) in every direction
+    vtkDataArray* nearLight = attr->GetArray(rtevtk::kNearLightFluence);
+    if (nearLight && nearLight->GetNumberOfComponents() == 1 &&
+      static_cast<std::size_t>(nearLight->GetNumberOfTuples()) == n && this->S->radiance.points == n)
+    {
+      std::vector<float> phi(n);
+      rtevtk::CopyValues(nearLight, phi.data(), this->S->scale);
+      for (int d = 0; d < RTE_NUM_DIRS; ++d)
+      {
+        float* l = this->S->radiance.Direction(d);
+        for (std::size_t p = 0; p < n; ++p)
+          l[p] += static_cast<float>(phi[p] / (4.0 * M_PI));
+      }
+    }
+    return true;
   }
 
   // the camera: Auto looks at the volume's centre from ViewDirection, Custom as given

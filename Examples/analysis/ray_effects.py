@@ -9,7 +9,9 @@ A ray effect shows as the (1, 1, 0) column far above the others, growing with r;
 (thick-step) error as all columns drifting together.
 
   python3 Examples/analysis/ray_effects.py --solver build/Kernels/bench/rte_solve \
-      --scenes albedo050 albedo090 tissue_g09 thin_albedo090 --json docs/accuracy/ray_effects.json
+      --scenes albedo050 albedo090 tissue_g09 thin_albedo090 --modes no_near_light iterated diffusion \
+      --json docs/accuracy/ray_effects.json
+  python3 Examples/analysis/ray_effects.py --markdown docs/accuracy/ray_effects.json   # the table of docs/Accuracy.md
 """
 import argparse
 import json
@@ -50,14 +52,41 @@ def profile(phi, ref, light):
     return rows
 
 
+def markdown(path, scenes=("albedo050", "tissue_g09", "thin_albedo090"), radii=(3, 5, 8, 12)):
+    """Per scene and r: the axis, lattice and between columns of each mode (ratios to MCX)."""
+    with open(path) as f:
+        data = json.load(f)["scenes"]
+    cols = [("no_near_light", "axis (1,0,0)", "no near-light, axis"),
+            ("no_near_light", "lattice (1,1,0)", "no near-light, lattice dir."),
+            ("no_near_light", "between (2,1,0)", "no near-light, between"),
+            ("iterated", "lattice (1,1,0)", "NearLightCells 0, lattice dir."),
+            ("iterated", "between (2,1,0)", "NearLightCells 0, between"),
+            ("diffusion", "lattice (1,1,0)", "diffusion alone, lattice dir.")]
+    print("| scene | r | " + " | ".join(c[2] for c in cols) + " |")
+    print("|---|---|" + "---|" * len(cols))
+    for name in scenes:
+        for r in radii:
+            cells = []
+            for mode, key, _ in cols:
+                row = [x for x in data[name][mode]["profile"] if x["r"] == r][0]
+                cells.append("-" if row[key] is None else "%.2f" % row[key])
+            print("| %s | %d | %s |" % (name, r, " | ".join(cells)))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--solver", required=True)
+    ap.add_argument("--markdown", help="print the table of docs/Accuracy.md from this JSON and stop")
+    ap.add_argument("--solver")
     ap.add_argument("--backend", default="CPU")
     ap.add_argument("--scenes", nargs="+", default=["albedo050", "albedo090"])
     ap.add_argument("--modes", nargs="+", default=["iterated", "diffusion"])
     ap.add_argument("--json")
     args = ap.parse_args()
+    if args.markdown:
+        markdown(args.markdown)
+        return
+    if not args.solver:
+        ap.error("--solver is needed (or --markdown)")
     out = {"solver": "rte_solve", "backend": args.backend, "scenes": {}}
     for name in args.scenes:
         st, alb, g, light, desc = mcx_scenes.scene(name)

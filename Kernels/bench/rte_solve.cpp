@@ -8,7 +8,8 @@
 //             [--optical-depth auto|exact|propagated] [--march-step S] [--transport-correction auto|off|on]
 //             [--near-light N]
 // --near-light N scatters the first collisions of the cells within N + 1/2 grid steps of the light
-// (per axis) by virtual point lights (InitialApproximationOptions::nearLightCells).
+// (per axis) by virtual point lights (InitialApproximationOptions::nearLightCells); default 0, as
+// RTEInitialApproximation's NearLightCells; -1 off.
 // --slabs N [--halo-period K] runs N slabs in threads exchanging every K iterations (rte::RunSlabs,
 // the distributed algorithm; the direct term and its bookkeeping are one rank's).
 // --refine F solves on the grid refined F times per axis (rte::ResampleScene: the same box,
@@ -61,7 +62,7 @@ int main(int argc, char** argv)
   rte::MediaGuess guess = rte::MediaGuess::Diffusion;
   rte::OpticalDepthMethod opticalDepth = rte::OpticalDepthMethod::Auto;
   double marchStep = 0.5;
-  int nearLight = -1;
+  int nearLight = 0; // as RTEInitialApproximation's NearLightCells
   std::string medium, out, json, backendName = "CPU";
   for (int i = 1; i < argc; ++i)
   {
@@ -288,7 +289,7 @@ int main(int argc, char** argv)
                 r.initial.bootstrapped ? ", bootstrapped" : "");
   else if (!r.initial.guessNote.empty())
     std::printf("media guess: %s\n", r.initial.guessNote.c_str());
-  if (nearLight >= 0)
+  if (r.initial.nearLightVirtualLights > 0 || !r.initial.nearLightNote.empty())
     std::printf("near-light scattering: %d virtual lights, %.1f %% of the scattered power%s%s\n",
                 r.initial.nearLightVirtualLights, 100.0 * r.initial.nearLightScatteredFraction,
                 r.initial.nearLightNote.empty() ? "" : "; ", r.initial.nearLightNote.c_str());

@@ -370,6 +370,11 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   // against the exact march: up to about 1 % in the direct fluence and 4 % in the source) where
   // the accuracy asked for allows it, a ray-march step of at least one grid step (the Draft
   // preset's); otherwise the exact march.
+  if (options.nearLightCells > kMaxNearLightCells)
+  {
+    return Status::Error(ErrorCode::InvalidProperty, "nearLightCells is " +
+      std::to_string(options.nearLightCells) + ": at most " + std::to_string(kMaxNearLightCells));
+  }
   InitialApproximationOptions run = options;
   result.opticalDepthNote.clear();
   const std::size_t wholePoints = problem.grid.PointCount();
@@ -510,8 +515,30 @@ Status ApplyNearLightScattering(Backend& backend, const Problem& problem,
   std::vector<double> scattered;
   Status st = NearLightScattering(backend, problem, marchField, run, options.nearLightCells,
                                   communicator, result, scattered);
-  if (!st)
-    return st;
+  // every rank enters the exchange below, failed or not (a failure is agreed on after it)
+  const bool ok = communicator->AllAgree(st.Ok());
+  if (!ok)
+    return st.Ok() ? Status::Error(ErrorCode::CommunicationError,
+                                   "near-light scattering failed on another rank") : st;
+  // the ghost layers' once-scattered fluence from their owners (a rank's own cell averages of a
+  // ghost layer see only its stored layers' optical depths): what the render interpolates
+  const RteLattice& lat = problem.lattice;
+  const std::size_t layer = problem.LayerPoints();
+  std::vector<float>& phi = result.nearLightFluence;
+  // (a rank that stores nothing takes part with no layers, as FCCIteration's outputs do)
+  const bool stores = problem.StoredPoints() > 0 && phi.size() == problem.StoredPoints();
+  const bool hasLower = stores && lat.kBegin > 0, hasUpper = stores && lat.kEnd < lat.nz;
+  std::vector<float> toLower, toUpper, fromLower, fromUpper;
+  if (hasLower)
+    toLower.assign(phi.begin() + lat.kBegin * layer, phi.begin() + (lat.kBegin + 1) * layer);
+  if (hasUpper)
+    toUpper.assign(phi.begin() + (lat.kEnd - 1) * layer, phi.begin() + lat.kEnd * layer);
+  if (!communicator->ExchangeLayers(toLower, toUpper, fromLower, fromUpper, hasLower, hasUpper))
+    return Status::Error(ErrorCode::CommunicationError, "near-light scattering: exchanging the ghost layers failed");
+  if (hasLower && fromLower.size() == layer)
+    std::copy(fromLower.begin(), fromLower.end(), phi.begin() + (lat.kBegin - 1) * layer);
+  if (hasUpper && fromUpper.size() == layer)
+    std::copy(fromUpper.begin(), fromUpper.end(), phi.begin() + lat.kEnd * layer);
   result.scatteredPower.assign(scattered.begin(), scattered.end());
   result.nearLightNote.clear();
   return Status::Success();

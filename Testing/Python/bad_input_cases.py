@@ -137,6 +137,9 @@ out.SetSpacing(1.0, -1.0, 1.0)
     ("properties", "TransportCorrection 5",
      lambda ns: _init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"], TransportCorrection=5),
      ["TransportCorrection is 5", "0 (Auto), 1 (Off) or 2 (On)"]),
+    ("properties", "NearLightCells 5",
+     lambda ns: _init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"], NearLightCells=5),
+     ["NearLightCells is 5", "-1 (off) to 4"]),
     # ParaView's server manager cuts a repeatable property to whole tuples; the plugin's
     # vtkSIRTECountedDoubleVectorProperty passes the count so that these are refused
     ("properties", "AdditionalLights with 7 values",

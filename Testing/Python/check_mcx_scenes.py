@@ -35,7 +35,8 @@ import mcx_scenes  # noqa: E402
 TARGETS = {"l2": 0.05, "mean_rel": 0.05, "absorbed": 0.01}
 # How the media term is computed (rte_solve arguments):
 MODES = {
-    # the FCC iteration to convergence from the diffusion solve's guess (the default pipeline)
+    # the FCC iteration to convergence from the diffusion solve's guess (the default pipeline:
+    # near-light scattering of the light's own cell, TransportCorrection Auto)
     "iterated": [],
     # the numerical diffusion solve alone (InitialApproximation's guess, no iteration)
     "diffusion": ["--iterations", "0"],
@@ -43,69 +44,72 @@ MODES = {
     "bootstrap": ["--bootstrap"],
     # the FCC iteration from the analytic guess of eqs. 8-9 (the same fixed point as "iterated")
     "analytic": ["--guess", "analytic"],
-    # the FCC iteration with the first collisions in the light's own cell(s) scattered by virtual
-    # point lights (InitialApproximationOptions::nearLightCells 0: rte_solve --near-light 0)
-    "near_light": ["--near-light", "0"],
+    # the FCC iteration without near-light scattering (NearLightCells -1: every first collision
+    # scattered by the lattice; the default before 2026-12-18)
+    "no_near_light": ["--near-light", "-1"],
 }
 # mode -> scene -> (l2, mean_rel, |absorbed|) regression bounds, set on 2026-12-15 from the CPU
 # backend's runs (docs/accuracy/mcx_scenes_<mode>.json) at about 1.25x the measured errors, and
 # at the 1 % target for the absorbed power where that is met; tissue_g09 and two_layers on
 # 2026-12-18 with the transport correction (TransportCorrection Auto: g 0.9 and 0.8).
 BOUNDS = {
+    # 2026-12-18, the default pipeline with near-light scattering (NearLightCells 0), about 1.25x
+    # the errors of docs/accuracy/mcx_scenes_iterated.json
     "iterated": {
-        "albedo050": (0.38, 0.98, 0.01),
-        "albedo090": (0.18, 1.6, 0.01),
-        "albedo099": (0.21, 0.50, 0.03),
-        "inclusion": (0.44, 1.36, 0.04),
+        "albedo050": (0.21, 0.88, 0.01),
+        "albedo090": (0.12, 1.56, 0.01),
+        "albedo099": (0.20, 0.49, 0.03),
+        "inclusion": (0.22, 1.23, 0.037),
         "light_outside": (0.22, 0.35, 0.10),
-        "thin_albedo090": (0.27, 0.16, 0.01),
-        "tissue_g09": (0.29, 0.44, 0.01),
-        "two_layers": (0.28, 0.46, 0.01),
-        "void_near_light": (0.47, 1.42, 0.01),
-        "smoke_thin": (0.17, 0.20, 0.012),
-        "fog_thin_g06": (0.51, 0.42, 0.058),
+        "thin_albedo090": (0.142, 0.13, 0.01),
+        "tissue_g09": (0.127, 0.39, 0.01),
+        "two_layers": (0.132, 0.423, 0.01),
+        "void_near_light": (0.23, 1.32, 0.01),
+        "smoke_thin": (0.097, 0.175, 0.011),
+        "fog_thin_g06": (0.36, 0.39, 0.057),
     },
 }
-BOUNDS["analytic"] = BOUNDS["iterated"]
-BOUNDS["diffusion"] = {
-    "albedo050": (0.12, 0.49, 0.01),
-    "albedo090": (0.08, 0.145, 0.01),
-    "albedo099": (0.024, 0.015, 0.01),
-    "inclusion": (0.017, 0.023, 0.01),
-    "light_outside": (0.054, 0.215, 0.124),
-    "thin_albedo090": (0.133, 0.058, 0.01),
-    "tissue_g09": (0.024, 0.06, 0.01),
-    "two_layers": (0.027, 0.042, 0.01),
-    "void_near_light": (0.11, 0.18, 0.01),
-    "smoke_thin": (0.069, 0.124, 0.07),
-    "fog_thin_g06": (0.47, 0.78, 0.65),
-}
-# near_light: set on 2026-12-18 (docs/accuracy/mcx_near_light0_iterated.json), about 1.25x
-BOUNDS["near_light"] = {
-    "albedo050": (0.21, 0.88, 0.01),
-    "albedo090": (0.12, 1.56, 0.01),
-    "albedo099": (0.20, 0.49, 0.03),
-    "inclusion": (0.22, 1.23, 0.037),
+# without near-light scattering: the bounds of the iteration before it (2026-12-15/18)
+BOUNDS["no_near_light"] = {
+    "albedo050": (0.38, 0.98, 0.01),
+    "albedo090": (0.18, 1.6, 0.01),
+    "albedo099": (0.21, 0.50, 0.03),
+    "inclusion": (0.44, 1.36, 0.04),
     "light_outside": (0.22, 0.35, 0.10),
-    "thin_albedo090": (0.142, 0.13, 0.01),
-    "tissue_g09": (0.127, 0.39, 0.01),
-    "two_layers": (0.132, 0.423, 0.01),
-    "void_near_light": (0.23, 1.32, 0.01),
-    "smoke_thin": (0.097, 0.175, 0.011),
-    "fog_thin_g06": (0.36, 0.39, 0.057),
+    "thin_albedo090": (0.27, 0.16, 0.01),
+    "tissue_g09": (0.29, 0.44, 0.01),
+    "two_layers": (0.28, 0.46, 0.01),
+    "void_near_light": (0.47, 1.42, 0.01),
+    "smoke_thin": (0.17, 0.20, 0.012),
+    "fog_thin_g06": (0.51, 0.42, 0.058),
+}
+BOUNDS["analytic"] = BOUNDS["iterated"]
+# diffusion and bootstrap: 2026-12-18, with near-light scattering (NearLightCells 0, the default)
+BOUNDS["diffusion"] = {
+    "albedo050": (0.085, 0.41, 0.01),
+    "albedo090": (0.072, 0.135, 0.01),
+    "albedo099": (0.023, 0.015, 0.01),
+    "inclusion": (0.014, 0.023, 0.01),
+    "light_outside": (0.054, 0.215, 0.124),
+    "thin_albedo090": (0.135, 0.058, 0.01),
+    "tissue_g09": (0.023, 0.058, 0.01),
+    "two_layers": (0.029, 0.039, 0.01),
+    "void_near_light": (0.098, 0.174, 0.01),
+    "smoke_thin": (0.067, 0.12, 0.069),
+    "fog_thin_g06": (0.47, 0.77, 0.65),
 }
 BOUNDS["bootstrap"] = {
-    "albedo050": (0.49, 1.25, 0.01),
-    "albedo090": (0.24, 0.92, 0.01),
-    "albedo099": (0.12, 0.30, 0.011),
-    "inclusion": (0.33, 0.75, 0.082),
+    "albedo050": (0.25, 1.15, 0.01),
+    "albedo090": (0.14, 0.92, 0.01),
+    "albedo099": (0.10, 0.29, 0.0115),
+    "inclusion": (0.12, 0.42, 0.082),
     "light_outside": (0.076, 0.23, 0.015),
-    "thin_albedo090": (0.28, 0.175, 0.01),
-    "tissue_g09": (0.30, 0.40, 0.01),
-    "two_layers": (0.30, 0.30, 0.015),
-    "void_near_light": (0.48, 1.02, 0.064),
-    "smoke_thin": (0.17, 0.20, 0.012),
-    "fog_thin_g06": (0.52, 0.43, 0.056),
+    "thin_albedo090": (0.154, 0.149, 0.01),
+    "tissue_g09": (0.145, 0.333, 0.01),
+    "two_layers": (0.158, 0.236, 0.014),
+    "void_near_light": (0.29, 0.72, 0.032),
+    "smoke_thin": (0.098, 0.18, 0.011),
+    "fog_thin_g06": (0.36, 0.39, 0.055),
 }
 
 

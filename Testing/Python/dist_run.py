@@ -24,6 +24,7 @@ ap.add_argument("--iterations", type=int, default=40)
 ap.add_argument("--tolerance", type=float, default=0.0)
 ap.add_argument("--views", default="1 -1.4 0.9;0.3 0.4 -1")
 ap.add_argument("--backend", default="CPU")
+ap.add_argument("--near-light-cells", type=int, default=0)
 ap.add_argument("--transport-correction", default="Auto", choices=("Auto", "Off", "On"),
                 help="InitialApproximation's TransportCorrection (the Cloud's g 0.6: Auto leaves it off)")
 ap.add_argument("--poison", action="store_true",
@@ -59,7 +60,8 @@ init = RTEInitialApproximation(Input=scene, ExtinctionArray=["POINTS", "Extincti
                                UseAnisotropyArray=1, AnisotropyArray=["POINTS", "Anisotropy"],
                                LightPosition=[0.4 * nx, -0.3 * ny, 0.7 * nz], LightPower=40.0,
                                AdditionalLights=[0.6 * nx, 0.5 * ny, 0.45 * nz, 5.0],
-                               TransportCorrection=args.transport_correction, Backend=args.backend)
+                               TransportCorrection=args.transport_correction, Backend=args.backend,
+                               NearLightCells=args.near_light_cells)
 fcc = RTEFCCIteration(Input=init, NumberOfIterations=args.iterations, Tolerance=args.tolerance,
                       HaloExchangePeriod=args.period, Backend=args.backend)
 fcc.UpdatePipeline()

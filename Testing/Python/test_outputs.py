@@ -177,4 +177,43 @@ same = float(np.linalg.norm(f1 - f2) / np.linalg.norm(f2))
 rtetest.check(same <= 1e-5, "g 0.9 corrected against its corrected medium given directly: TotalFluence relative L2",
               "%.2e" % same, "<= 1e-5")
 
+# Near-light scattering through the filters (whether it is right is Kernels.NearLight's and
+# Reference.MCXScenes' question): NearLightCells 0 (default) with a light on a lattice point makes
+# one virtual light, writes NearLightFluence (non-negative, largest next to the light), and
+# FCCIteration's MediaFluence is its lattice part plus that array; -1 writes none; both conserve
+# energy alike (absorbed power, direct + media, within 2 % of each other).
+def near_run(cells):
+    cube = RTEScene(Scene="Homogeneous cube", Dimensions=[16, 16, 16], HomogeneousExtinction=1.5,
+                    HomogeneousAlbedo=0.8, HomogeneousAnisotropy=0.0)
+    ia = RTEInitialApproximation(cube, ExtinctionArray=["POINTS", "Extinction"], UseAlbedoArray=1,
+                                 AlbedoArray=["POINTS", "Albedo"], LightPosition=[8.0, 8.0, 8.0],
+                                 LightPower=10.0, Backend="CPU", NearLightCells=cells)
+    it = RTEFCCIteration(Input=ia, NumberOfIterations=400, Tolerance=1e-7, Backend="CPU")
+    return rtetest.fetch(ia), rtetest.fetch(it)
+
+ia_on, it_on = near_run(0)
+ia_off, it_off = near_run(-1)
+virtual = (int(rtetest.field_value(ia_on, "NearLightVirtualLights")), int(rtetest.field_value(ia_off, "NearLightVirtualLights")))
+arrays = (ia_on.GetPointData().GetArray("NearLightFluence") is not None,
+          ia_off.GetPointData().GetArray("NearLightFluence") is not None)
+rtetest.check(virtual == (1, 0) and arrays == (True, False),
+              "NearLightCells 0 / -1: field data NearLightVirtualLights and the NearLightFluence array",
+              (virtual, arrays), ((1, 0), (True, False)))
+if arrays[0]:
+    near = rtetest.point_array(ia_on, "NearLightFluence")
+    centre = (8 * 16 + 8) * 16 + 8
+    rtetest.check(near.min() >= 0.0 and int(np.argmax(near)) == centre,
+                  "NearLightFluence non-negative, largest at the light", ("%.3g" % near.min(), int(np.argmax(near))),
+                  (">= 0", centre))
+    # FCCIteration's MediaFluence includes it: what is left is the lattice's own media fluence
+    media = rtetest.point_array(it_on, "MediaFluence")
+    rest = media - near
+    rtetest.check(float(np.min(rest)) >= -1e-6 * float(media.max()) and
+                  float(np.linalg.norm(rest)) < float(np.linalg.norm(media)),
+                  "MediaFluence = the lattice's media fluence + NearLightFluence (the rest non-negative and smaller)",
+                  "%.3g" % float(np.min(rest)), ">= 0")
+ab = [rtetest.field_value(d, "DirectAbsorbedPower") + rtetest.field_value(d, "MediaAbsorbedPower") for d in (it_on, it_off)]
+rtetest.check(abs(ab[0] / ab[1] - 1) <= 0.02, "absorbed power (direct + media) with and without near-light scattering",
+              "%.4f / %.4f" % (ab[0], ab[1]), "within 2 %")
+
 rtetest.finish()

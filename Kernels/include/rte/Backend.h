@@ -73,6 +73,8 @@ struct InitialApproximationOptions
   // rank (the whole grid) only, for now: on a slab it is left off with a note.
   int nearLightCells = -1;
 };
+// The largest nearLightCells accepted: (2 x 4 + 2)^3 = 1000 virtual lights per light at most.
+constexpr int kMaxNearLightCells = 4;
 
 // Results per stored lattice point, in solver units.
 struct InitialApproximationResult

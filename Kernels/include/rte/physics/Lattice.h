@@ -22,9 +22,12 @@
 #define RTE_PHASE_TABLE_SIZE 401
 #define RTE_PHASE_TABLE_STRIDE 6
 
-/* Transmittance below which a render ray stops (documented error bound: the light that
- * could still arrive from behind is at most this fraction of the background). */
-#define RTE_RENDER_MIN_TRANSMITTANCE 1.0e-6f
+/* Transmittance below which a render ray stops: the light that could still arrive from behind
+ * is at most this fraction of the radiance there. 1e-8: with near-light scattering the glow
+ * around a light inside a medium reached 1700x a pixel's value behind T = 1e-6, and the
+ * pixel's dropped tail (0.17 %) made one rank's image differ from that of slabs, whose back
+ * slab does not know the front's T (Distributed.Slabs, 3 layers on 4 ranks). */
+#define RTE_RENDER_MIN_TRANSMITTANCE 1.0e-8f
 
 typedef struct
 {
