@@ -279,12 +279,13 @@ EffectsDecision DecideEffects(const Scene& scene, const SceneAnalysis& a, Effect
       d.notes.push_back(Fmt("transport optical extent %.3g >= %.0f (diffusive): the diffusion solve "
                             "alone (FCCIteration NumberOfIterations = 0) was measured closer to Monte "
                             "Carlo than the converged iteration on every such reference scene "
-                            "(extents 12.8-64: L2 1.3-11 %% against 13-37 %%, the transport correction applied where g >= 0.7)",
+                            "(extents 12.8-64: L2 1.1-11 %% against 9.4-18 %%, with the transport correction where g >= 0.7 "
+                            "and near-light scattering)",
         a.transportOpticalExtent, kDiffusiveTransportExtent));
     else if (a.transportOpticalExtent < kThinTransportExtent)
       d.notes.push_back(Fmt("transport optical extent %.3g < %.0f (thin): iterate; the diffusion solve "
-                            "alone was measured wrong on such reference scenes (absorbed power +52 %% "
-                            "at extent 1.5, +5.6 %% at 3.2; the iteration: +4.6 %%, +0.9 %%)",
+                            "alone was measured wrong on such reference scenes (absorbed power +51 %% "
+                            "at extent 1.5, +5.5 %% at 3.2; the iteration: +4.5 %%, +0.85 %%)",
         a.transportOpticalExtent, kThinTransportExtent));
     d.isotropicKernel = a.anisotropyMin == 0.0 && a.anisotropyMax == 0.0;
     if (d.isotropicKernel)
