@@ -201,6 +201,19 @@ void CopyValues(vtkDataArray* array, float* out, double divide)
     worker(array, out, divide);
 }
 
+std::vector<float> OptionalScalars(vtkDataSetAttributes* attr, const char* name, std::size_t n,
+                                   double divide)
+{
+  std::vector<float> out;
+  vtkDataArray* d = attr ? attr->GetArray(name) : nullptr;
+  if (d && d->GetNumberOfComponents() == 1 && static_cast<std::size_t>(d->GetNumberOfTuples()) == n)
+  {
+    out.resize(n);
+    CopyValues(d, out.data(), divide);
+  }
+  return out;
+}
+
 bool ToFloat(vtkDataArray* array, const char* what, std::size_t expected, std::vector<float>& out,
              std::string& message)
 {

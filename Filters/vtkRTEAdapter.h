@@ -63,6 +63,10 @@ vtkDataSetAttributes* Attributes(vtkImageData* image, Association association);
 // by `divide`; through vtkArrayDispatch (no virtual call per value). `out` holds
 // tuples x components values; the caller checks the shape.
 void CopyValues(vtkDataArray* array, float* out, double divide = 1.0);
+// The array `name` of `attr` as floats divided by `divide` when it holds one component for each
+// of `n` points (an optional input such as DiffusionFluence or NearLightFluence); else empty.
+std::vector<float> OptionalScalars(vtkDataSetAttributes* attr, const char* name, std::size_t n,
+                                   double divide = 1.0);
 
 // Copy a 1-component numeric array to float, checking its size and component count.
 bool ToFloat(vtkDataArray* array, const char* what, std::size_t expected,

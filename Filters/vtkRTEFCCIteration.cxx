@@ -356,25 +356,11 @@ struct vtkRTEFCCIteration::Run
     rtevtk::AddRadianceArray(attr, rtevtk::kMediaRadiance, this->Radiance, 0, n, this->Scale);
     // with no iteration the media term is InitialApproximation's guess: the diffusion solve's
     // own fluence where it has one (rte::OutputMediaFluence)
-    std::vector<float> diffusion;
-    if (vtkDataArray* d = attr->GetArray(rtevtk::kDiffusionFluence))
-    {
-      if (static_cast<std::size_t>(d->GetNumberOfTuples()) == n && d->GetNumberOfComponents() == 1)
-      {
-        diffusion.resize(n);
-        rtevtk::CopyValues(d, diffusion.data(), this->Scale);
-      }
-    }
+    const std::vector<float> diffusion =
+      rtevtk::OptionalScalars(attr, rtevtk::kDiffusionFluence, n, this->Scale);
     // near-light scattering: InitialApproximation's once-scattered fluence is part of the media term
-    std::vector<float> nearLight;
-    if (vtkDataArray* d = attr->GetArray(rtevtk::kNearLightFluence))
-    {
-      if (static_cast<std::size_t>(d->GetNumberOfTuples()) == n && d->GetNumberOfComponents() == 1)
-      {
-        nearLight.resize(n);
-        rtevtk::CopyValues(d, nearLight.data(), this->Scale);
-      }
-    }
+    const std::vector<float> nearLight =
+      rtevtk::OptionalScalars(attr, rtevtk::kNearLightFluence, n, this->Scale);
     this->Media = rte::OutputMediaFluence(this->Problem, this->Radiance, this->Report.iterations,
       &diffusion, &nearLight);
     std::vector<float>& media = this->Media;

@@ -218,12 +218,9 @@ struct vtkRTEVolumeRender::Run
       return false;
     // near-light scattering: the once-scattered light of the virtual lights, rendered as an
     // isotropic radiance phi / (4 pi) in every direction
-    vtkDataArray* nearLight = attr->GetArray(rtevtk::kNearLightFluence);
-    if (nearLight && nearLight->GetNumberOfComponents() == 1 &&
-      static_cast<std::size_t>(nearLight->GetNumberOfTuples()) == n && this->S->radiance.points == n)
+    const std::vector<float> phi = rtevtk::OptionalScalars(attr, rtevtk::kNearLightFluence, n, this->S->scale);
+    if (!phi.empty() && this->S->radiance.points == n)
     {
-      std::vector<float> phi(n);
-      rtevtk::CopyValues(nearLight, phi.data(), this->S->scale);
       for (int d = 0; d < RTE_NUM_DIRS; ++d)
       {
         float* l = this->S->radiance.Direction(d);
