@@ -222,7 +222,8 @@ namespace
 // cell, at its centre, of the cell's scattered power), whose direct light is marched by the
 // backend as the real lights' is; the lattice's source keeps the far collisions of the real
 // lights and takes the virtual lights' collisions (the second collisions); their uncollided
-// light is the near-light fluence (cell averages, collided power / (sigma_t V)). Whole grid only.
+// light is the near-light fluence (cell averages, collided power / (sigma_t V)). On a slab the
+// near cells' power is summed over the ranks through `communicator` (ApplyNearLightScattering).
 Status NearLightScattering(Backend& backend, const Problem& problem,
                            const std::vector<float>& marchField,
                            const InitialApproximationOptions& run, int cells,

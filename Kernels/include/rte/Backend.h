@@ -69,8 +69,10 @@ struct InitialApproximationOptions
   // the light along every axis: 0 the light's own cell, or the 8 around a cell corner) are
   // scattered by virtual isotropic point lights at the cells' centres, whose light is marched
   // exactly like the direct term's (no ray effects) and added to the media term's fluence
-  // (`nearLightFluence`); only their collisions enter the lattice's source. Negative: off. One
-  // rank (the whole grid) only, for now: on a slab it is left off with a note.
+  // (`nearLightFluence`); only their collisions enter the lattice's source. Negative: off (the
+  // core's default; RTEInitialApproximation and rte_solve default to 0). RunInitialApproximation
+  // applies it on a whole grid; a slab of a distributed run gets it from the collective
+  // ApplyNearLightScattering (rte/Stages.h), without which it is left off with a note.
   int nearLightCells = -1;
 };
 // The largest nearLightCells accepted: (2 x 4 + 2)^3 = 1000 virtual lights per light at most.
