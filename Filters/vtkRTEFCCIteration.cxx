@@ -166,9 +166,9 @@ struct vtkRTEFCCIteration::Run
     else if (F->StartFrom < 0 || F->StartFrom > 1)
       m = "StartFrom is " + std::to_string(F->StartFrom) +
         ": it must be 0 (Auto) or 1 (InitialApproximation)";
-    else if (F->InScatterQuadrature < 0 || F->InScatterQuadrature > 1)
+    else if (F->InScatterQuadrature < 0 || F->InScatterQuadrature > 2)
       m = "InScatterQuadrature is " + std::to_string(F->InScatterQuadrature) +
-        ": it must be 0 (Midpoint) or 1 (Upstream)";
+        ": it must be 0 (Midpoint), 1 (Upstream) or 2 (Thick step)";
     else if (F->Acceleration < 0 || F->Acceleration > 2)
       m = "Acceleration is " + std::to_string(F->Acceleration) +
         ": it must be 0 (Off), 1 (Diffusion synthetic) or 2 (Auto)";
@@ -215,8 +215,7 @@ struct vtkRTEFCCIteration::Run
     this->Options.tolerance = this->Tolerance;
     this->Options.haloExchangePeriod = F->HaloExchangePeriod;
     this->Options.timeLimit = F->TimeLimit;
-    this->Options.quadrature = F->InScatterQuadrature == 1 ? rte::InScatterQuadrature::Upstream
-                                                           : rte::InScatterQuadrature::Midpoint;
+    this->Options.quadrature = static_cast<rte::InScatterQuadrature>(F->InScatterQuadrature);
     this->Options.acceleration = static_cast<rte::IterationAcceleration>(F->Acceleration);
     this->Comm.reset(new rtevtk::ControllerCommunicator(this->Slab.parallel, this->Slab.layout));
     vtkFieldData* inFd = this->Input->GetFieldData();

@@ -6,7 +6,9 @@
 //             [--out fluence.f32] [--json result.json]
 //             [--guess analytic|diffusion] [--bootstrap] [--refine F]
 //             [--optical-depth auto|exact|propagated] [--march-step S] [--transport-correction auto|off|on]
-//             [--near-light N]
+//             [--near-light N] [--quadrature midpoint|upstream|thick]
+// --quadrature picks the in-scatter rule of the update (rte::InScatterQuadrature, FCCIteration's
+// InScatterQuadrature): midpoint (default), upstream (the paper's), thick (ThickStep).
 // --near-light N scatters the first collisions of the cells within N + 1/2 grid steps of the light
 // (per axis) by virtual point lights (InitialApproximationOptions::nearLightCells); default 0, as
 // RTEInitialApproximation's NearLightCells; -1 off.
@@ -57,6 +59,7 @@ int main(int argc, char** argv)
   rte::IterationAcceleration acceleration = rte::IterationAcceleration::Auto;
   int iterations = 2000;
   bool bootstrap = false;
+  rte::InScatterQuadrature quadrature = rte::InScatterQuadrature::Midpoint;
   rte::TransportCorrection transportCorrection = rte::TransportCorrection::Auto;
   int refine = 1, slabs = 1, haloPeriod = 1;
   rte::MediaGuess guess = rte::MediaGuess::Diffusion;
@@ -120,6 +123,18 @@ int main(int argc, char** argv)
     }
     else if (a == "--bootstrap")
       bootstrap = true;
+    else if (a == "--quadrature")
+    {
+      need(1);
+      const std::string qname = argv[++i];
+      if (qname != "midpoint" && qname != "upstream" && qname != "thick")
+      {
+        std::fprintf(stderr, "--quadrature is '%s': it must be midpoint, upstream or thick\n", qname.c_str());
+        return 2;
+      }
+      quadrature = qname == "midpoint" ? rte::InScatterQuadrature::Midpoint
+        : (qname == "upstream" ? rte::InScatterQuadrature::Upstream : rte::InScatterQuadrature::ThickStep);
+    }
     else if (a == "--near-light")
       need(1), nearLight = std::atoi(argv[++i]);
     else if (a == "--guess")
@@ -217,6 +232,7 @@ int main(int argc, char** argv)
   po.iteration.maxIterations = iterations;
   po.iteration.tolerance = tolerance;
   po.iteration.acceleration = acceleration;
+  po.iteration.quadrature = quadrature;
   po.initial.bootstrap = bootstrap;
   po.initial.guess = guess;
   po.initial.opticalDepth = opticalDepth;
@@ -281,7 +297,7 @@ int main(int argc, char** argv)
             static_cast<std::streamsize>(fluence.size() * 4));
   }
   rte::EnergyBalance b =
-    rte::ComputeEnergyBalance(r.problem, r.initial.opticalDepth, r.initial.source, r.radiance);
+    rte::ComputeEnergyBalance(r.problem, r.initial.opticalDepth, r.initial.source, r.radiance, quadrature);
   b.mediaAbsorbedFromFluence = rte::MediaAbsorbedPower(r.problem, media);
   if (r.initial.guessUsed == rte::MediaGuess::Diffusion)
     std::printf("media guess: diffusion solve, %d CG iterations, %.3f s%s\n",

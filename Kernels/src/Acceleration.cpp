@@ -1,6 +1,7 @@
 // Diffusion synthetic acceleration of the FCC iteration (rte/Acceleration.h).
 #include "rte/Acceleration.h"
 
+#include "BackendCommon.h"
 #include "cpu/ThreadPool.h"
 
 #include <algorithm>
@@ -30,9 +31,9 @@ const char* IterationAccelerationName(IterationAcceleration a)
   return "?";
 }
 
-double LatticeDiffusionCoefficient(double alpha, double albedo, double g, bool midpoint)
+double LatticeDiffusionCoefficient(double alpha, double albedo, double g, double upstreamWeight)
 {
-  const double beta = midpoint ? 0.5 : 1.0;
+  const double beta = upstreamWeight;
   const double s = alpha * albedo;
   const double t = 1.0 - alpha;
   const double oneMinusG = std::max(1.0 - g, 1e-3);
@@ -533,7 +534,7 @@ Status SyntheticAcceleration::Create(const Problem& problem, InScatterQuadrature
       "the synthetic acceleration indexes at most 2^31 points; the grid has " + std::to_string(n));
   }
   I.Points = n;
-  const bool midpoint = quadrature == InScatterQuadrature::Midpoint;
+  const int rule = InScatterRule(quadrature);
   float stepLength[3];
   rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
   // per point: the lattice's diffusion coefficient and absorption, where the correction applies
@@ -557,8 +558,24 @@ Status SyntheticAcceleration::Create(const Problem& problem, InScatterQuadrature
     if (g < -kSyntheticMaxAnisotropy ||
       (g > kSyntheticMaxAnisotropy && !(alpha * (1.0 - albedo) >= kSyntheticMinAbsorptionForward)))
       continue;
-    D[p] = LatticeDiffusionCoefficient(alpha, albedo, g, midpoint);
+    float weight3[3];
+    rteInScatterWeights(rule, alpha3, weight3);
+    const double weight = (weight3[0] + weight3[1] + weight3[2]) / 3.0;
+    D[p] = LatticeDiffusionCoefficient(alpha, albedo, g, weight);
     sigma[p] = alpha * (1.0 - albedo);
+    if (rule == RTE_INSCATTER_THICK)
+    {
+      // ThickStep's sweep solves the isotropic self-coupling at each point
+      // (rteImplicitMeanStep): on the smooth isotropic modes its change is the Jacobi sweep's
+      // divided by f = 1 - a (1 - mean w) alpha, so its operator is A / f (exact where f is
+      // locally constant, which keeps A symmetric)
+      const double f = 1.0 - albedo * (1.0 - weight) * alpha;
+      if (f > 0.0)
+      {
+        D[p] /= f;
+        sigma[p] /= f;
+      }
+    }
     I.IsActive[p] = 1;
     ++I.Active;
     if (sigma[p] <= kSyntheticMaxAbsorptionOpacity)

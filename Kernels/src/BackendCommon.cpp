@@ -99,13 +99,27 @@ Status RunPropagation(const Problem& problem, const ProgressFunction& progress,
   return wait();
 }
 
-RteParams MakeParams(const Problem& problem, bool midpoint, bool diffusionGuess, float marchStep)
+int InScatterRule(InScatterQuadrature quadrature)
+{
+  switch (quadrature)
+  {
+    case InScatterQuadrature::Upstream:
+      return RTE_INSCATTER_UPSTREAM;
+    case InScatterQuadrature::ThickStep:
+      return RTE_INSCATTER_THICK;
+    case InScatterQuadrature::Midpoint:
+      break;
+  }
+  return RTE_INSCATTER_MIDPOINT;
+}
+
+RteParams MakeParams(const Problem& problem, int inScatterRule, bool diffusionGuess, float marchStep)
 {
   RteParams prm;
   prm.lat = problem.lattice;
   prm.uniformAnisotropy = problem.uniformAnisotropy ? 1 : 0;
   prm.isotropic = problem.isotropic ? 1 : 0;
-  prm.midpoint = midpoint ? 1 : 0;
+  prm.inScatterRule = inScatterRule;
   prm.numLights = static_cast<int>(problem.lights.size());
   prm.diffusionGuess = diffusionGuess ? 1 : 0;
   prm.marchStep = marchStep;

@@ -46,8 +46,11 @@ Status RunPropagation(const Problem& problem, const ProgressFunction& progress,
                                                  std::size_t)>& shell,
                       const std::function<Status()>& wait);
 
-// The scalars of Physics.h's per-point bodies for a problem.
-RteParams MakeParams(const Problem& problem, bool midpoint, bool diffusionGuess,
+// RteParams.inScatterRule (RTE_INSCATTER_*) for a quadrature.
+int InScatterRule(InScatterQuadrature quadrature);
+
+// The scalars of Physics.h's per-point bodies for a problem (inScatterRule: RTE_INSCATTER_*).
+RteParams MakeParams(const Problem& problem, int inScatterRule, bool diffusionGuess,
                      float marchStep);
 
 // Refuse a run that needs more memory than the device has, naming both numbers. The environment

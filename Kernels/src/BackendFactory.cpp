@@ -28,7 +28,16 @@ const char* BackendKindName(BackendKind kind)
 
 const char* InScatterQuadratureName(InScatterQuadrature q)
 {
-  return q == InScatterQuadrature::Upstream ? "Upstream" : "Midpoint";
+  switch (q)
+  {
+    case InScatterQuadrature::Upstream:
+      return "Upstream";
+    case InScatterQuadrature::ThickStep:
+      return "Thick step";
+    case InScatterQuadrature::Midpoint:
+      break;
+  }
+  return "Midpoint";
 }
 
 std::vector<BackendKind> CompiledBackends()

@@ -1310,9 +1310,11 @@ EnergyBalance ComputeEnergyBalance(const Problem& problem, const std::vector<flo
             outside |= 1 << d;
           }
         }
-        const int midpoint = quadrature == InScatterQuadrature::Midpoint ? 1 : 0;
+        float alpha3[3], weight[3];
+        rtePlaneOpacities(problem.extinction[p], stepLength, alpha3);
+        rteInScatterWeights(InScatterRule(quadrature), alpha3, weight);
         float absorbed, escaped, sourcePower;
-        rteMediaBalancePoint(incoming, outgoing, midpoint, q, inflow, outside, problem.extinction[p],
+        rteMediaBalancePoint(incoming, outgoing, weight, q, inflow, outside, problem.extinction[p],
                              problem.albedo[p], kappa, stepLength, volume, &absorbed, &escaped,
                              &sourcePower);
         b.mediaAbsorbed += absorbed;

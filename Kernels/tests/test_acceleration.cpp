@@ -100,7 +100,7 @@ void CheckCoefficient()
     const double l0 = SlowestEigenvalue(c[0], c[1], c[2], k0);
     const double Dx = (l0 - SlowestEigenvalue(c[0], c[1], c[2], kx)) / (kk * kk);
     const double Dd = (l0 - SlowestEigenvalue(c[0], c[1], c[2], kd)) / (kk * kk);
-    const double D = rte::LatticeDiffusionCoefficient(c[0], c[1], c[2], true);
+    const double D = rte::LatticeDiffusionCoefficient(c[0], c[1], c[2], 0.5);
     const double errX = std::fabs(Dx / D - 1.0), errD = std::fabs(Dd / D - 1.0);
     const double lam0Err = std::fabs(l0 - (1.0 - c[0] * (1.0 - c[1])));
     RTE_REPORT("D_L(alpha %.3f, a %.2f, g %.1f) = %.5f; symbol: %.5f along x, %.5f along the diagonal "

@@ -123,8 +123,10 @@ inline float CorrectedRadiance(float value, float correction, bool nonNegative)
   return rteSynCorrected(value, correction, nonNegative ? 1 : 0);
 }
 
-// The lattice diffusion coefficient D_L above (lattice-index units per sweep) for one cell.
-double LatticeDiffusionCoefficient(double alpha, double albedo, double g, bool midpoint);
+// The lattice diffusion coefficient D_L above (lattice-index units per sweep) for one cell;
+// upstreamWeight: the in-scatter rule's weight w of the upstream radiance (rteInScatterWeights:
+// 1/2 midpoint, 1 upstream, rteThickStepWeight for ThickStep).
+double LatticeDiffusionCoefficient(double alpha, double albedo, double g, double upstreamWeight);
 
 // The correction's operator and multigrid as flat arrays (rte/SyntheticKernels.h describes the
 // layout), for a backend that solves the correction in its own memory (SyntheticDevice).

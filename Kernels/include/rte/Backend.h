@@ -108,7 +108,9 @@ struct InitialApproximationResult
 enum class InScatterQuadrature
 {
   Midpoint = 0, // from the radiance at the step's midpoint, (I + L)/2 (default, second order)
-  Upstream = 1  // from the incoming radiance I, the paper's literal eq. 10 (first order)
+  Upstream = 1, // from the incoming radiance I, the paper's literal eq. 10 (first order)
+  ThickStep = 2 // w I + (1 - w) L with w(tau) of the step (rteThickStepWeight): the midpoint
+                // rule in thin steps, the right diffusion limit in thick ones
 };
 const char* InScatterQuadratureName(InScatterQuadrature q);
 

@@ -73,11 +73,12 @@ struct RowStreams
   const float* src[RTE_NUM_DIRS]; // volumetric source
   float* dst[RTE_NUM_DIRS];       // output
   const float* alpha[3];
+  const float* weight[3]; // the upstream radiance's weight in the in-scattering, per plane
   const float* albedo;
   const float* anisotropy; // per point (ScatterVarying only)
   const float* phaseTable;
   float kappa[5]; // uniform anisotropy
-  int midpoint;
+  int implicitMean;      // ThickStep's implicit isotropic step (rteImplicitMeanStep)
   int rowInflow;         // inflow mask of the row (upstream row outside the lattice)
   const int* endInflow;  // per i: inflow mask from the x ends (i - ox outside the row)
 };
@@ -105,7 +106,7 @@ __attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, std::
                                                       float& ch, float& mag)
 {
   float incoming[RTE_NUM_DIRS], previous[RTE_NUM_DIRS], q[RTE_NUM_DIRS], out[RTE_NUM_DIRS];
-  float alpha[3], kappa[5];
+  float alpha[3], upstreamWeight[3], kappa[5];
   const int inflow = Inflow ? (s.rowInflow | s.endInflow[i]) : 0;
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
@@ -120,10 +121,13 @@ __attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, std::
   alpha[0] = s.alpha[0][i];
   alpha[1] = s.alpha[1][i];
   alpha[2] = s.alpha[2][i];
+  upstreamWeight[0] = s.weight[0][i];
+  upstreamWeight[1] = s.weight[1][i];
+  upstreamWeight[2] = s.weight[2][i];
   if (Mode == ScatterIsotropic)
   {
-    rteTransportUpdateIsotropic(incoming, previous, s.midpoint, q, alpha, s.albedo[i], inflow,
-                                out);
+    rteTransportUpdateIsotropic(incoming, previous, upstreamWeight, s.implicitMean, q, alpha,
+                                s.albedo[i], inflow, out);
   }
   else
   {
@@ -136,7 +140,8 @@ __attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, std::
     {
       rtePhaseKernel(s.phaseTable, s.anisotropy[i], kappa);
     }
-    rteTransportUpdate(incoming, previous, s.midpoint, q, alpha, s.albedo[i], kappa, inflow, out);
+    rteTransportUpdate(incoming, previous, upstreamWeight, s.implicitMean, q, alpha, s.albedo[i],
+                       kappa, inflow, out);
   }
   float c = 0.0f, m = 0.0f;
   RTE_UNROLL
@@ -244,7 +249,7 @@ public:
   CpuIteration(ThreadPool& pool, const Problem& problem, const RadianceField& source,
                const RadianceField& initial, InScatterQuadrature quadrature)
     : Pool(pool)
-    , Params(MakeParams(problem, quadrature == InScatterQuadrature::Midpoint, true, 0.0f))
+    , Params(MakeParams(problem, InScatterRule(quadrature), true, 0.0f))
     , Points(problem.StoredPoints())
     , Layer(problem.LayerPoints())
     , Stride(DirectionStride(problem.StoredPoints()))
@@ -269,14 +274,17 @@ public:
     for (int c = 0; c < 3; ++c)
     {
       this->Alpha[c].resize(this->Points);
+      this->Weight[c].resize(this->Points);
     }
     for (std::size_t p = 0; p < this->Points; ++p)
     {
-      float a[3];
+      float a[3], w[3];
       rtePlaneOpacities(this->Extinction[p], stepLength, a);
+      rteInScatterWeights(this->Params.inScatterRule, a, w);
       for (int c = 0; c < 3; ++c)
       {
         this->Alpha[c][p] = a[c];
+        this->Weight[c][p] = w[c];
       }
     }
     for (int d = 0; d < RTE_NUM_DIRS; ++d)
@@ -431,8 +439,8 @@ private:
         {
           st.kappa[c] = this->UniformKappa[c];
         }
-        st.midpoint = this->Params.midpoint;
         st.endInflow = this->EndInflow.data();
+        st.implicitMean = this->Params.inScatterRule == RTE_INSCATTER_THICK ? 1 : 0;
         for (std::size_t t = tBegin; t < tEnd; ++t)
         {
           double ch = 0.0, mag = 0.0;
@@ -455,6 +463,7 @@ private:
               for (int c = 0; c < 3; ++c)
               {
                 st.alpha[c] = this->Alpha[c].data() + base;
+                st.weight[c] = this->Weight[c].data() + base;
               }
               st.albedo = this->Albedo.data() + base;
               st.anisotropy = this->Mode == ScatterVarying ? this->Anisotropy.data() + base : nullptr;
@@ -540,7 +549,7 @@ private:
   const float* Src = nullptr;
   const std::vector<float> Extinction, Albedo, Anisotropy;
   const std::vector<float>& PhaseTable;
-  std::vector<float> Alpha[3];
+  std::vector<float> Alpha[3], Weight[3];
   std::int64_t Upstream[RTE_NUM_DIRS];
   float UniformKappa[5];
   int Mode;
@@ -609,7 +618,7 @@ public:
     {
       return Status::Error(ErrorCode::OutOfMemory, "InitialApproximation: could not allocate its results on the host (out of memory)");
     }
-    RteParams prm = MakeParams(problem, true, options.diffusionGuess,
+    RteParams prm = MakeParams(problem, RTE_INSCATTER_MIDPOINT, options.diffusionGuess,
       static_cast<float>(options.rayMarchStep));
     prm.directOnly = options.directTermOnly ? 1 : 0;
     // Propagated: every light's (tau, tauE) over the whole grid first, in the first 80 % of the
@@ -722,7 +731,7 @@ public:
     {
       return Status::Error(ErrorCode::InvalidState, "the optical depth of the lights is missing");
     }
-    const RteParams prm = MakeParams(problem, true, true, 0.0f);
+    const RteParams prm = MakeParams(problem, RTE_INSCATTER_MIDPOINT, true, 0.0f);
     std::vector<float> mediaView(n, 0.0f);
     if (inputs.mediaRadiance)
     {

@@ -497,8 +497,8 @@ private:
 class CudaIteration : public IterationSession
 {
 public:
-  CudaIteration(const Problem& problem, bool midpoint)
-    : Params(MakeParams(problem, midpoint, true, 0.0f))
+  CudaIteration(const Problem& problem, int inScatterRule)
+    : Params(MakeParams(problem, inScatterRule, true, 0.0f))
     , Points(problem.StoredPoints())
     , Layer(problem.LayerPoints())
   {
@@ -725,7 +725,7 @@ public:
     RTE_CUDA_CHECK(cudaSetDevice(this->Device), "cudaSetDevice");
     const std::size_t n = problem.StoredPoints();
     const int numLights = static_cast<int>(problem.lights.size());
-    RteParams prm = MakeParams(problem, true, options.diffusionGuess,
+    RteParams prm = MakeParams(problem, RTE_INSCATTER_MIDPOINT, options.diffusionGuess,
       static_cast<float>(options.rayMarchStep));
     prm.directOnly = options.directTermOnly ? 1 : 0;
     DeviceBuffer ext, alb, ani, march, lights, phase, direct, depth, source, guess, depths;
@@ -790,7 +790,7 @@ public:
     if (source.points != n || initial.points != n)
       return Status::Error(ErrorCode::InvalidState, "source and media radiance do not match the lattice");
     std::unique_ptr<CudaIteration> it(
-      new CudaIteration(problem, quadrature == InScatterQuadrature::Midpoint));
+      new CudaIteration(problem, InScatterRule(quadrature)));
     Status st = it->Setup(problem, source, initial);
     if (!st)
       return st;
@@ -806,7 +806,7 @@ public:
     const int numLights = static_cast<int>(problem.lights.size());
     if (!inputs.opticalDepth || inputs.opticalDepth->size() != n * numLights)
       return Status::Error(ErrorCode::InvalidState, "the optical depth of the lights is missing");
-    const RteParams prm = MakeParams(problem, true, true, 0.0f);
+    const RteParams prm = MakeParams(problem, RTE_INSCATTER_MIDPOINT, true, 0.0f);
     const std::size_t pixels = static_cast<std::size_t>(camera.width) * camera.height;
     DeviceBuffer ext, alb, ani, depth, lights, phase, view, rad, radiance, opacity;
     Status st = Alloc(ext, n * 4, problem.extinction.data(), "the extinction");

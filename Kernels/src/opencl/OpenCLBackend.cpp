@@ -501,9 +501,9 @@ private:
 class OpenCLIteration : public IterationSession
 {
 public:
-  OpenCLIteration(OpenCLContext& cl, const Problem& problem, bool midpoint)
+  OpenCLIteration(OpenCLContext& cl, const Problem& problem, int inScatterRule)
     : CL(cl)
-    , Params(MakeParams(problem, midpoint, true, 0.0f))
+    , Params(MakeParams(problem, inScatterRule, true, 0.0f))
     , Points(problem.StoredPoints())
     , Layer(problem.LayerPoints())
   {
@@ -692,7 +692,7 @@ public:
   {
     const std::size_t n = problem.StoredPoints();
     const int numLights = static_cast<int>(problem.lights.size());
-    RteParams prm = MakeParams(problem, true, options.diffusionGuess,
+    RteParams prm = MakeParams(problem, RTE_INSCATTER_MIDPOINT, options.diffusionGuess,
       static_cast<float>(options.rayMarchStep));
     prm.directOnly = options.directTermOnly ? 1 : 0;
     Buffer ext, alb, ani, march, lights, phase, direct, depth, source, guess, depths;
@@ -815,7 +815,7 @@ public:
     if (source.points != n || initial.points != n)
       return Status::Error(ErrorCode::InvalidState, "source and media radiance do not match the lattice");
     std::unique_ptr<OpenCLIteration> it(
-      new OpenCLIteration(*this->CL, problem, quadrature == InScatterQuadrature::Midpoint));
+      new OpenCLIteration(*this->CL, problem, InScatterRule(quadrature)));
     Status st = it->Setup(problem, source, initial);
     if (!st)
       return st;
@@ -830,7 +830,7 @@ public:
     const int numLights = static_cast<int>(problem.lights.size());
     if (!inputs.opticalDepth || inputs.opticalDepth->size() != n * numLights)
       return Status::Error(ErrorCode::InvalidState, "the optical depth of the lights is missing");
-    const RteParams prm = MakeParams(problem, true, true, 0.0f);
+    const RteParams prm = MakeParams(problem, RTE_INSCATTER_MIDPOINT, true, 0.0f);
     const std::size_t pixels = static_cast<std::size_t>(camera.width) * camera.height;
     Buffer ext, alb, ani, depth, lights, phase, view, rad, radiance, opacity;
     Status st = this->CL->Alloc(ext, n * 4, problem.extinction.data(), "the extinction");

@@ -69,7 +69,7 @@ typedef struct
   RteLattice lat;        /* the stored part of the lattice                                   */
   int uniformAnisotropy; /* 1: anisotropy[0] holds g for every point                         */
   int isotropic;         /* 1: g == 0 everywhere (the isotropic update applies)              */
-  int midpoint;          /* 1: midpoint in-scatter quadrature, 0: upstream (the paper's)     */
+  int inScatterRule;     /* RTE_INSCATTER_*: 1 midpoint, 0 upstream (the paper's), 2 thick step */
   int numLights;
   int diffusionGuess;    /* InitialApproximation: 1 start from diffusion, 0 from zero        */
   float marchStep;       /* InitialApproximation: ray-march step (solver units)              */

@@ -147,16 +147,20 @@ RTE_FN void rteIteratePointAt(int i, int j, int k, RteParams prm, const RTE_GLOB
   float stepLength[3], alpha[3];
   rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
   rtePlaneOpacities(extinction[p], stepLength, alpha);
+  float weight[3];
+  rteInScatterWeights(prm.inScatterRule, alpha, weight);
+  int implicitMean = prm.inScatterRule == RTE_INSCATTER_THICK;
   if (prm.isotropic)
   {
-    rteTransportUpdateIsotropic(incoming, previous, prm.midpoint, q, alpha, albedo[p], inflow,
-                                out);
+    rteTransportUpdateIsotropic(incoming, previous, weight, implicitMean, q, alpha, albedo[p],
+                                inflow, out);
   }
   else
   {
     float kappa[5];
     rtePhaseKernel(phaseTable, prm.uniformAnisotropy ? anisotropy[0] : anisotropy[p], kappa);
-    rteTransportUpdate(incoming, previous, prm.midpoint, q, alpha, albedo[p], kappa, inflow, out);
+    rteTransportUpdate(incoming, previous, weight, implicitMean, q, alpha, albedo[p], kappa, inflow,
+                       out);
   }
   float ch = 0.0f, mag = 0.0f;
   RTE_UNROLL

@@ -90,26 +90,119 @@ RTE_HOT_FN float rteTransportOutgoing(int e, const float* incoming, const float*
   return (1.0f - a) * incoming[e] + a * albedo * scattered + q;
 }
 
+/* In-scatter rules (RteParams.inScatterRule): how the radiance the in-scattering gathers along
+ * a step is weighted, M_d = w I_d + (1 - w) L_d (I_d upstream, L_d the point's own previous
+ * radiance). */
+#define RTE_INSCATTER_UPSTREAM 0 /* w = 1: M = I, the paper's literal eq. 10 (first order)       */
+#define RTE_INSCATTER_MIDPOINT 1 /* w = 1/2: the step's midpoint (second order)                 */
+#define RTE_INSCATTER_THICK 2    /* w from rteThickStepWeight: the midpoint rule where a step is
+                                  * thin, less of the upstream radiance where it is thick       */
+
+/* The weight w(tau) of the upstream radiance for a step of optical depth tau = -ln(1 - alpha),
+ * chosen so that the update's diffusion limit does not depend on tau. A plane wave
+ * L_e ~ exp(-kappa n.x) solves the update when
+ *     (alpha a / 12) sum_e (w u_e + 1 - w) / (1 - (1 - alpha) u_e) = 1,   u_e = exp(kappa l n.omega_e);
+ * to second order in kappa l this gives kappa^2 l^2 = 3 (1 - a) / (a [w/2 + b/2 + b^2 + w b]),
+ * b = (1 - alpha) / alpha. With w = 1/2 (midpoint) the bracket tends to 1/tau^2 for thin steps
+ * (kappa^2 = 3 (1 - a) sigma^2 / a, the lattice's own thin-step limit) but to 1/4 for thick
+ * ones: a step of 7 mean free paths then decays at 0.3x the exact rate (docs/accuracy/
+ * planewave.txt), because light crosses at least one lattice step per scattering. Solving the
+ * bracket = 1/tau^2 for w,
+ *     w = (1/tau^2 - b/2 - b^2) / (1/2 + b),
+ * keeps the thin-step limit for every tau: w = 1/2 - tau/6 + O(tau^3) for thin steps (the series
+ * below tau = 0.1, where the closed form cancels), 0.29 at tau = 1.41, 2/tau^2 for thick steps.
+ * The exact dispersion relation (Examples/analysis/thick_step_planewave.py) then gives
+ * 1.00-1.02x the thin lattice's decay constant up to tau = 2.8 at albedo 0.5-0.99, 0.88-0.98x
+ * at 7.07 (the midpoint rule: 0.63-0.88x and 0.28-0.43x). */
+RTE_HOT_FN float rteThickStepWeight(float alpha)
+{
+  if (!(alpha > 0.0f))
+  {
+    return 0.5f;
+  }
+  if (alpha >= 1.0f)
+  {
+    return 0.0f;
+  }
+  float tau = -RTE_LOG(1.0f - alpha);
+  if (tau < 0.1f)
+  {
+    return 0.5f - tau * (1.0f / 6.0f) + tau * tau * tau * (1.0f / 103.0f);
+  }
+  float b = (1.0f - alpha) / alpha;
+  float w = (1.0f / (tau * tau) - 0.5f * b - b * b) / (0.5f + b);
+  return RTE_FMIN(0.5f, RTE_FMAX(0.0f, w));
+}
+
+/* The weight of the upstream radiance per plane of directions for an in-scatter rule. */
+RTE_HOT_FN void rteInScatterWeights(int rule, const float* alpha, float* weight)
+{
+  RTE_UNROLL
+  for (int c = 0; c < 3; ++c)
+  {
+    weight[c] = rule == RTE_INSCATTER_UPSTREAM ? 1.0f
+      : (rule == RTE_INSCATTER_THICK ? rteThickStepWeight(alpha[c]) : 0.5f);
+  }
+}
+
+/* ThickStep's implicit isotropic step. With w small (thick steps) the point's own radiance L
+ * feeds its in-scattering with weight (1 - w) alpha a ~ a, so a Jacobi sweep would relax it by
+ * that factor per sweep (0.98 at tau = 14, albedo 0.99: hundreds of sweeps, and not a smooth
+ * mode the diffusion correction could remove). This solves the isotropic part of that
+ * self-coupling at the point exactly: an isotropic change D of L changes every M_d by
+ * (1 - w_d) D, every S_e by about cw D (cw = mean (1 - w_d); the kernel's rows sum to 1) and so
+ * L_e by alpha_e a cw D. With d the mean change of the Jacobi sweep, the consistent change is
+ * D = d / (1 - a cw mean_e alpha_e), added as alpha_e a cw D to each direction. At the fixed
+ * point d = 0: the iteration converges to the same solution, only faster. */
+RTE_HOT_FN void rteImplicitMeanStep(const float* previous, const float* weight,
+                                    const float* alpha, const float* halfAlpha, float albedo,
+                                    int inflowMask, float* outgoing)
+{
+  float change = 0.0f, alphaSum = 0.0f;
+  RTE_UNROLL
+  for (int e = 0; e < RTE_NUM_DIRS; ++e)
+  {
+    change += outgoing[e] - previous[e];
+    int plane = rteDirectionPlane(e);
+    alphaSum += ((inflowMask >> e) & 1) ? halfAlpha[plane] : alpha[plane];
+  }
+  float cw = 1.0f - (weight[0] + weight[1] + weight[2]) * (1.0f / 3.0f);
+  float gain = albedo * cw;
+  float denominator = 1.0f - gain * alphaSum * (1.0f / 12.0f);
+  float step = denominator > 0.0f ? change * (1.0f / 12.0f) / denominator : 0.0f;
+  RTE_UNROLL
+  for (int e = 0; e < RTE_NUM_DIRS; ++e)
+  {
+    int plane = rteDirectionPlane(e);
+    float a = ((inflowMask >> e) & 1) ? halfAlpha[plane] : alpha[plane];
+    outgoing[e] += a * gain * step;
+  }
+}
+
 /* One Jacobi update of the media radiance at a point, the paper's eq. 10:
  *   L_e = (1 - alpha_e) I_e + alpha_e a S_e + Q_e,
  * with alpha_e the opacity over the step of direction e, a the albedo, S_e the in-scattered
  * radiance and Q_e the single-scattered direct light (the volumetric source).
  * The in-scattering happens along the whole step, so S is evaluated from the radiance at the
  * step's midpoint, M_d = (I_d + L_d)/2, with L_d the point's own radiance of the previous
- * iterate ("midpoint quadrature", second order). midpoint == 0 gives M = I, the paper's
- * literal form ("upstream quadrature", first order). docs/Physics.md compares both
- * with Monte Carlo. For the directions in `inflowMask` (upstream neighbour outside: vacuum,
+ * iterate ("midpoint quadrature", second order); in general M_d = w I_d + (1 - w) L_d with
+ * w = weight[plane of d] (rteInScatterWeights: 1 gives M = I, the paper's literal form,
+ * "upstream quadrature", first order; rteThickStepWeight for thick steps). docs/Physics.md
+ * compares them with Monte Carlo. For the directions in `inflowMask` (upstream neighbour outside: vacuum,
  * I = 0) the step inside the medium is half as long (rteHalfStepOpacity), and so are the
- * in-scattering and the source gathered along it. */
-RTE_HOT_FN void rteTransportUpdate(const float* incoming, const float* previous, int midpoint,
-                               const float* source, const float* alpha, float albedo,
-                               const float* kappa, int inflowMask, float* outgoing)
+ * in-scattering and the source gathered along it. implicitMean: rteImplicitMeanStep after the
+ * update (ThickStep). */
+RTE_HOT_FN void rteTransportUpdate(const float* incoming, const float* previous,
+                               const float* weight, int implicitMean, const float* source,
+                               const float* alpha, float albedo, const float* kappa,
+                               int inflowMask, float* outgoing)
 {
   float mid[RTE_NUM_DIRS], inScattered[RTE_NUM_DIRS];
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
-    mid[d] = midpoint ? 0.5f * (incoming[d] + previous[d]) : incoming[d];
+    float w = weight[rteDirectionPlane(d)];
+    mid[d] = w * incoming[d] + (1.0f - w) * previous[d];
   }
   rteInScatter(kappa, mid, inScattered);
   float halfAlpha[3], halfScale[3];
@@ -120,18 +213,24 @@ RTE_HOT_FN void rteTransportUpdate(const float* incoming, const float* previous,
     outgoing[e] = rteTransportOutgoing(e, incoming, source, alpha, halfAlpha, halfScale, albedo,
                                        inflowMask, inScattered[e]);
   }
+  if (implicitMean)
+  {
+    rteImplicitMeanStep(previous, weight, alpha, halfAlpha, albedo, inflowMask, outgoing);
+  }
 }
 
 /* The same for isotropic scattering (kappa = 1/12 for every class): S_e is the mean of M. */
 RTE_HOT_FN void rteTransportUpdateIsotropic(const float* incoming, const float* previous,
-                                        int midpoint, const float* source, const float* alpha,
-                                        float albedo, int inflowMask, float* outgoing)
+                                        const float* weight, int implicitMean,
+                                        const float* source, const float* alpha, float albedo,
+                                        int inflowMask, float* outgoing)
 {
   float total = 0.0f;
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
-    total += midpoint ? 0.5f * (incoming[d] + previous[d]) : incoming[d];
+    float w = weight[rteDirectionPlane(d)];
+    total += w * incoming[d] + (1.0f - w) * previous[d];
   }
   float mean = total * (1.0f / 12.0f);
   float halfAlpha[3], halfScale[3];
@@ -141,6 +240,10 @@ RTE_HOT_FN void rteTransportUpdateIsotropic(const float* incoming, const float* 
   {
     outgoing[e] = rteTransportOutgoing(e, incoming, source, alpha, halfAlpha, halfScale, albedo,
                                        inflowMask, mean);
+  }
+  if (implicitMean)
+  {
+    rteImplicitMeanStep(previous, weight, alpha, halfAlpha, albedo, inflowMask, outgoing);
   }
 }
 
@@ -215,7 +318,7 @@ RTE_FN float rteSourceBeamPower(float sigmaT, float stepLength, float cellVolume
   return beam;
 }
 
-RTE_FN void rteMediaBalancePoint(const float* incoming, const float* outgoing, int midpoint,
+RTE_FN void rteMediaBalancePoint(const float* incoming, const float* outgoing, const float* weight,
                                  const float* source, int inflowMask, int outsideMask,
                                  float sigmaT, float albedo, const float* kappa,
                                  const float* stepLength, float cellVolume, float* absorbed,
@@ -225,7 +328,8 @@ RTE_FN void rteMediaBalancePoint(const float* incoming, const float* outgoing, i
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
-    mid[d] = midpoint ? 0.5f * (incoming[d] + outgoing[d]) : incoming[d];
+    float w = weight[rteDirectionPlane(d)];
+    mid[d] = w * incoming[d] + (1.0f - w) * outgoing[d];
   }
   rteInScatter(kappa, mid, inScattered);
   float ab = 0.0f, es = 0.0f, sp = 0.0f;
