@@ -52,7 +52,10 @@ public:
   ///@}
 
   ///@{
-  /// 0: midpoint (default, second order); 1: upstream (the paper's literal eq. 10).
+  /// How the in-scattering along a lattice step is evaluated (rte::InScatterQuadrature):
+  /// 0 midpoint (second order); 1 upstream (the paper's literal eq. 10); 2 thick step (default:
+  /// the midpoint rule in thin steps, less of the upstream radiance in thick ones, so that the
+  /// update's diffusion limit does not depend on the step's optical depth).
   vtkSetMacro(InScatterQuadrature, int);
   vtkGetMacro(InScatterQuadrature, int);
 
@@ -111,7 +114,7 @@ protected:
   double Tolerance = 1.0e-4;
   int HaloExchangePeriod = 1;
   double TimeLimit = 0.0;
-  int InScatterQuadrature = 0;
+  int InScatterQuadrature = 2;
   int Acceleration = 2;
   int Backend = 0;
   int StartFrom = 0;

@@ -335,12 +335,13 @@
         <IntRangeDomain name="range" min="1" max="64" />
         <Documentation>Distributed runs: exchange the slab boundary layers with the neighbouring ranks every K iterations (the paper's trade of convergence speed for communication). No effect on one rank.</Documentation>
       </IntVectorProperty>
-      <IntVectorProperty name="InScatterQuadrature" command="SetInScatterQuadrature" number_of_elements="1" default_values="0" panel_visibility="advanced">
+      <IntVectorProperty name="InScatterQuadrature" command="SetInScatterQuadrature" number_of_elements="1" default_values="2" panel_visibility="advanced">
         <EnumerationDomain name="enum">
           <Entry value="0" text="Midpoint" />
           <Entry value="1" text="Upstream (paper)" />
+          <Entry value="2" text="Thick step" />
         </EnumerationDomain>
-        <Documentation>How the in-scattering along a lattice step is evaluated: from the radiance at the step's midpoint (default, second order) or from the incoming radiance as in the paper's eq. 10 (first order). docs/Physics.md compares both with Monte Carlo.</Documentation>
+        <Documentation>How the in-scattering along a lattice step is evaluated, from M = w I + (1 - w) L (I the incoming radiance, L the point's own). Thick step (default): w depends on the step's optical depth tau, 1/2 - tau/6 for thin steps (the midpoint rule) down to 2/tau^2 for thick ones, so that the update's diffusion limit does not depend on tau; the isotropic part of the point's coupling to itself is solved at each point. At 7 mean free paths per step the midpoint rule decays at 0.3x the exact rate; the thick-step rule at 0.88-0.98x (docs/Accuracy.md, "Optically thick steps"). Midpoint: w = 1/2 (second order in thin steps). Upstream: w = 1, the paper's eq. 10 (first order). The bootstrap (RTE Initial Approximation) assumes the default.</Documentation>
       </IntVectorProperty>
       <IntVectorProperty name="Acceleration" command="SetAcceleration" number_of_elements="1" default_values="2" panel_visibility="advanced">
         <EnumerationDomain name="enum">

@@ -8,7 +8,7 @@
 //             [--optical-depth auto|exact|propagated] [--march-step S] [--transport-correction auto|off|on]
 //             [--near-light N] [--quadrature midpoint|upstream|thick]
 // --quadrature picks the in-scatter rule of the update (rte::InScatterQuadrature, FCCIteration's
-// InScatterQuadrature): midpoint (default), upstream (the paper's), thick (ThickStep).
+// InScatterQuadrature): thick (ThickStep, the default), midpoint, upstream (the paper's).
 // --near-light N scatters the first collisions of the cells within N + 1/2 grid steps of the light
 // (per axis) by virtual point lights (InitialApproximationOptions::nearLightCells); default 0, as
 // RTEInitialApproximation's NearLightCells; -1 off.
@@ -59,7 +59,7 @@ int main(int argc, char** argv)
   rte::IterationAcceleration acceleration = rte::IterationAcceleration::Auto;
   int iterations = 2000;
   bool bootstrap = false;
-  rte::InScatterQuadrature quadrature = rte::InScatterQuadrature::Midpoint;
+  rte::InScatterQuadrature quadrature = rte::InScatterQuadrature::ThickStep;
   rte::TransportCorrection transportCorrection = rte::TransportCorrection::Auto;
   int refine = 1, slabs = 1, haloPeriod = 1;
   rte::MediaGuess guess = rte::MediaGuess::Diffusion;
@@ -234,6 +234,7 @@ int main(int argc, char** argv)
   po.iteration.acceleration = acceleration;
   po.iteration.quadrature = quadrature;
   po.initial.bootstrap = bootstrap;
+  po.initial.bootstrapQuadrature = quadrature;
   po.initial.guess = guess;
   po.initial.opticalDepth = opticalDepth;
   po.initial.rayMarchStep = marchStep;

@@ -117,8 +117,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   po.iteration.maxIterations = in.Byte() % 6;
   po.iteration.tolerance = in.Ranged(0.0f, 1e-3f);
   po.initial.rayMarchStep = in.Ranged(0.05f, 2.0f);
-  po.iteration.quadrature = (in.Byte() & 1) ? rte::InScatterQuadrature::Upstream
-                                            : rte::InScatterQuadrature::Midpoint;
+  po.iteration.quadrature = static_cast<rte::InScatterQuadrature>(in.Byte() % 3);
 
   if (Verbose())
   {

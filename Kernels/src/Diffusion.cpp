@@ -1,6 +1,7 @@
 // The diffusion solve on the voxel grid and the bootstrap of the FCC iteration (rte/Diffusion.h).
 #include "rte/Diffusion.h"
 
+#include "BackendCommon.h"
 #include "cpu/ThreadPool.h"
 
 #include <algorithm>
@@ -511,8 +512,9 @@ void DiffusionRadiance(const Problem& problem, const DiffusionResult& diffusion,
 }
 
 double AddBootstrapCorrection(const Problem& problem, const RadianceField& LD,
-                              RadianceField& source)
+                              RadianceField& source, InScatterQuadrature quadrature)
 {
+  const int rule = InScatterRule(quadrature);
   const RteLattice& lat = problem.lattice;
   const std::size_t n = problem.StoredPoints();
   float stepLength[3];
@@ -536,13 +538,18 @@ double AddBootstrapCorrection(const Problem& problem, const RadianceField& LD,
         const float g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
         float kappa[5];
         rtePhaseKernel(problem.phaseTable.data(), g, kappa);
-        // what the update gathers from L_D: the in-scattering of the midpoint radiance
+        // what the update gathers from L_D: the in-scattering of M = w I + (1 - w) L
+        // (rteInScatterWeights: the midpoint radiance for w = 1/2)
         float here[RTE_NUM_DIRS], mid[RTE_NUM_DIRS], gathered[RTE_NUM_DIRS], atPoint[RTE_NUM_DIRS];
         const int inflow = rteGatherIncoming(LD.data.data(), lat, i, j, k, mid);
+        float alpha3[3], weight[3];
+        rtePlaneOpacities(sigmaT, stepLength, alpha3);
+        rteInScatterWeights(rule, alpha3, weight);
         for (int d = 0; d < RTE_NUM_DIRS; ++d)
         {
           here[d] = LD.data[d * n + p];
-          mid[d] = 0.5f * (mid[d] + here[d]);
+          const float w = weight[rteDirectionPlane(d)];
+          mid[d] = w * mid[d] + (1.0f - w) * here[d];
         }
         rteInScatter(kappa, mid, gathered);
         rteInScatter(kappa, here, atPoint);

@@ -607,7 +607,7 @@ Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions
   DiffusionRadiance(problem, diffusion, diffusionRadiance);
   if (options.bootstrap)
   {
-    AddBootstrapCorrection(problem, diffusionRadiance, result.source);
+    AddBootstrapCorrection(problem, diffusionRadiance, result.source, options.bootstrapQuadrature);
     result.bootstrapped = true;
   }
   if (!options.diffusionGuess)

@@ -117,11 +117,16 @@ struct Run
   bool ok = false;
 };
 
+// the in-scatter rule of every run (the default, ThickStep, unless a check sets another)
+rte::InScatterQuadrature gQuadrature = rte::InScatterQuadrature::ThickStep;
+
 Run Solve(rte::Backend& backend, const rte::Scene& scene, rte::IterationAcceleration a,
           double tolerance, int maxIterations, bool bootstrap = false)
 {
   Run run;
   rte::PipelineOptions po;
+  po.iteration.quadrature = gQuadrature;
+  po.initial.bootstrapQuadrature = gQuadrature;
   po.initial.bootstrap = bootstrap;
   po.iteration.acceleration = a;
   po.iteration.tolerance = tolerance;
@@ -348,7 +353,12 @@ int DeviceSide(rte::BackendKind kind)
           else if (i > n / 2)
             s.medium.extinction[p] = 1000.0f;
         }
-    Compare(*cpu, *device, "void and a 1e4 jump, 40^3", s, 1e-7, 1e-9, 1e-5, 200, true, false, mode);
+    // with the midpoint rule, where Auto corrects this scene (ThickStep's plain sweeps need no
+    // correction here: the CPU checks above)
+    gQuadrature = rte::InScatterQuadrature::Midpoint;
+    Compare(*cpu, *device, "void and a 1e4 jump, midpoint rule, 40^3", s, 1e-7, 1e-9, 1e-5, 200, true,
+            false, mode);
+    gQuadrature = rte::InScatterQuadrature::ThickStep;
   }
   Compare(*cpu, *device, "bootstrapped dense ball beside the light, 40^3", BootstrapBall(), 1e-7, 1e-9,
           1e-5, 100, true, true, mode);
@@ -438,7 +448,13 @@ int main(int argc, char** argv)
           else if (i > n / 2)
             s.medium.extinction[p] = 1000.0f; // 1e4 x the rest
         }
-    Compare(*cpu, "void and a 1e4 jump, 40^3", s, 1e-7, 1e-9, 1e-5, 200, true);
+    // ThickStep's plain sweeps converge about as fast as the midpoint rule's accelerated ones
+    // here (181 against 173 to 1e-7 on this VM), so Auto leaves the correction off; with the
+    // midpoint rule it is on
+    Compare(*cpu, "void and a 1e4 jump, 40^3", s, 1e-7, 1e-9, 1e-5, 250, false);
+    gQuadrature = rte::InScatterQuadrature::Midpoint;
+    Compare(*cpu, "void and a 1e4 jump, midpoint rule, 40^3", s, 1e-7, 1e-9, 1e-5, 200, true);
+    gQuadrature = rte::InScatterQuadrature::ThickStep;
   }
   Compare(*cpu, "thin (sigma_t h 0.2), 40^3", rtetest::Cube(40, 0.2, 0.9), 1e-7, 1e-7, 1e-12, 400, false);
   // the range of anisotropy where the correction is stable (Acceleration.h): backward
@@ -446,10 +462,17 @@ int main(int argc, char** argv)
   // before the rule: an odd-even mode grows), forward scattering with some absorption does
   Compare(*cpu, "backward g -0.5, albedo 1, sigma_t h 3 (no correction), 20^3",
           rtetest::Cube(20, 3.0, 1.0, -0.5), 1e-7, 1e-7, 1e-12, 4000, false);
+  // (at sigma_t h 30 the thick-step weight is at its floor, RTE_THICK_STEP_MIN_WEIGHT: about
+  // 4600 plain sweeps in a conservative medium)
   Compare(*cpu, "forward g 0.2, albedo 1, sigma_t h 30 (no correction), 16^3",
-          rtetest::Cube(16, 30.0, 1.0, 0.2), 1e-7, 1e-7, 1e-12, 4000, false);
+          rtetest::Cube(16, 30.0, 1.0, 0.2), 1e-7, 1e-7, 1e-12, 6000, false);
+  // ThickStep: plain sweeps, 63 to 1e-7 (the correction would take 61); midpoint: corrected
   Compare(*cpu, "forward g 0.3, albedo 0.97, sigma_t h 10, 20^3", rtetest::Cube(20, 10.0, 0.97, 0.3),
-          1e-7, 1e-9, 1e-5, 40, true);
+          1e-7, 1e-9, 1e-5, 120, false);
+  gQuadrature = rte::InScatterQuadrature::Midpoint;
+  Compare(*cpu, "forward g 0.3, albedo 0.97, sigma_t h 10, midpoint rule, 20^3",
+          rtetest::Cube(20, 10.0, 0.97, 0.3), 1e-7, 1e-9, 1e-5, 40, true);
+  gQuadrature = rte::InScatterQuadrature::ThickStep;
   Compare(*cpu, "forward g 0.9 (no correction), 32^3", rtetest::Cube(32, 5.0, 0.99, 0.9), 1e-7, 1e-7, 1e-12,
           4000, false);
   // 4. slabs

@@ -184,7 +184,7 @@ int main()
     rte::RadianceField L, source;
     rte::DiffusionRadiance(problem, d, L);
     source.Resize(points, 0.0f);
-    rte::AddBootstrapCorrection(problem, L, source);
+    rte::AddBootstrapCorrection(problem, L, source, rte::InScatterQuadrature::Midpoint);
     double worst = 0.0;
     const int i = 4, j = 4, k = 4;
     const std::size_t p = (static_cast<std::size_t>(k) * n + j) * n + i;

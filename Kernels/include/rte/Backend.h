@@ -49,6 +49,16 @@ enum class OpticalDepthMethod
 };
 const char* OpticalDepthMethodName(OpticalDepthMethod method);
 
+// How the in-scattering along a step is evaluated (rteTransportUpdate in Physics.h).
+enum class InScatterQuadrature
+{
+  Midpoint = 0, // from the radiance at the step's midpoint, (I + L)/2 (second order)
+  Upstream = 1, // from the incoming radiance I, the paper's literal eq. 10 (first order)
+  ThickStep = 2 // w I + (1 - w) L with w(tau) of the step (rteThickStepWeight): the midpoint
+                // rule in thin steps, the right diffusion limit in thick ones (the default)
+};
+const char* InScatterQuadratureName(InScatterQuadrature q);
+
 struct InitialApproximationOptions
 {
   double rayMarchStep = 0.5; // ray-march step, in units of the smallest spacing
@@ -64,6 +74,8 @@ struct InitialApproximationOptions
   // falls on the correction only. Implies guess = Diffusion. Off by default: with the midpoint
   // update it is less accurate than the diffusion solve alone (docs/Accuracy.md).
   bool bootstrap = false;
+  // The in-scatter rule of the iteration the bootstrap corrects (its IterationOptions::quadrature).
+  InScatterQuadrature bootstrapQuadrature = InScatterQuadrature::ThickStep;
   // Near-light scattering (issue 13, docs/Accuracy.md "Ray effects"): the first collisions in the
   // cells around each light (those whose centres lie within nearLightCells + 1/2 grid steps of
   // the light along every axis: 0 the light's own cell, or the 8 around a cell corner) are
@@ -104,15 +116,6 @@ struct InitialApproximationResult
   std::string nearLightNote;
 };
 
-// How the in-scattering along a step is evaluated (rteTransportUpdate in Physics.h).
-enum class InScatterQuadrature
-{
-  Midpoint = 0, // from the radiance at the step's midpoint, (I + L)/2 (default, second order)
-  Upstream = 1, // from the incoming radiance I, the paper's literal eq. 10 (first order)
-  ThickStep = 2 // w I + (1 - w) L with w(tau) of the step (rteThickStepWeight): the midpoint
-                // rule in thin steps, the right diffusion limit in thick ones
-};
-const char* InScatterQuadratureName(InScatterQuadrature q);
 
 // L1 norms over the owned points of the last sweep's change and of the new field.
 struct ResidualNorms

@@ -76,7 +76,8 @@ void DiffusionRadiance(const Problem& problem, const DiffusionResult& diffusion,
 // DiffusionRadiance. Directions entering from the vacuum (the half step at the boundary) get no
 // correction. Returns the largest |correction| / max|Q| (a diagnostic).
 double AddBootstrapCorrection(const Problem& problem, const RadianceField& diffusionRadiance,
-                              RadianceField& source);
+                              RadianceField& source,
+                              InScatterQuadrature quadrature = InScatterQuadrature::ThickStep);
 
 // The moments int_0^1 tau e^(-tau u) u^k du, k = 0, 1, 2, of the step's attenuation weight
 // (u = distance from the point in steps), without cancellation for small tau.

@@ -93,7 +93,7 @@ struct IterationOptions
   double tolerance = 1e-5;      // relative residual to stop at (0: run all iterations)
   int haloExchangePeriod = 1;   // K: exchange boundary layers every K iterations
   int residualInterval = 1;     // compute the residual every this many iterations
-  InScatterQuadrature quadrature = InScatterQuadrature::Midpoint;
+  InScatterQuadrature quadrature = InScatterQuadrature::ThickStep;
   // Diffusion synthetic acceleration (rte/Acceleration.h). Auto: on when at least 1% of the
   // medium is thick and scattering enough to gain from it (CPU; one-rank OpenCL/CUDA on the device).
   IterationAcceleration acceleration = IterationAcceleration::Auto;
@@ -185,7 +185,7 @@ struct EnergyBalance
 // Owned points only; sum over ranks for the whole grid.
 EnergyBalance ComputeEnergyBalance(const Problem& problem, const std::vector<float>& opticalDepth,
                                    const RadianceField& source, const RadianceField& radiance,
-                                   InScatterQuadrature quadrature = InScatterQuadrature::Midpoint);
+                                   InScatterQuadrature quadrature = InScatterQuadrature::ThickStep);
 
 // ----------------------------------------------------------------- VolumeRender
 struct CameraSpec

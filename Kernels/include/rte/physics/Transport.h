@@ -113,7 +113,11 @@ RTE_HOT_FN float rteTransportOutgoing(int e, const float* incoming, const float*
  * below tau = 0.1, where the closed form cancels), 0.29 at tau = 1.41, 2/tau^2 for thick steps.
  * The exact dispersion relation (Examples/analysis/thick_step_planewave.py) then gives
  * 1.00-1.02x the thin lattice's decay constant up to tau = 2.8 at albedo 0.5-0.99, 0.88-0.98x
- * at 7.07 (the midpoint rule: 0.63-0.88x and 0.28-0.43x). */
+ * at 7.07 (the midpoint rule: 0.63-0.88x and 0.28-0.43x). w is kept at or above
+ * RTE_THICK_STEP_MIN_WEIGHT (reached at tau = 10): with w -> 0 the point's radiance is set by
+ * a part w of its in-scattering, and float rounding, amplified by up to 1 / w, stalled the
+ * iteration at albedo 1, tau 42. */
+#define RTE_THICK_STEP_MIN_WEIGHT 0.02f
 RTE_HOT_FN float rteThickStepWeight(float alpha)
 {
   if (!(alpha > 0.0f))
@@ -122,7 +126,7 @@ RTE_HOT_FN float rteThickStepWeight(float alpha)
   }
   if (alpha >= 1.0f)
   {
-    return 0.0f;
+    return RTE_THICK_STEP_MIN_WEIGHT;
   }
   float tau = -RTE_LOG(1.0f - alpha);
   if (tau < 0.1f)
@@ -131,7 +135,7 @@ RTE_HOT_FN float rteThickStepWeight(float alpha)
   }
   float b = (1.0f - alpha) / alpha;
   float w = (1.0f / (tau * tau) - 0.5f * b - b * b) / (0.5f + b);
-  return RTE_FMIN(0.5f, RTE_FMAX(0.0f, w));
+  return RTE_FMIN(0.5f, RTE_FMAX(RTE_THICK_STEP_MIN_WEIGHT, w));
 }
 
 /* The weight of the upstream radiance per plane of directions for an in-scatter rule. */
@@ -158,24 +162,44 @@ RTE_HOT_FN void rteImplicitMeanStep(const float* previous, const float* weight,
                                     const float* alpha, const float* halfAlpha, float albedo,
                                     int inflowMask, float* outgoing)
 {
-  float change = 0.0f, alphaSum = 0.0f;
+  float change = 0.0f, alphaSum = 0.0f, total = 0.0f;
   RTE_UNROLL
   for (int e = 0; e < RTE_NUM_DIRS; ++e)
   {
     change += outgoing[e] - previous[e];
+    total += outgoing[e];
     int plane = rteDirectionPlane(e);
     alphaSum += ((inflowMask >> e) & 1) ? halfAlpha[plane] : alpha[plane];
   }
   float cw = 1.0f - (weight[0] + weight[1] + weight[2]) * (1.0f / 3.0f);
   float gain = albedo * cw;
   float denominator = 1.0f - gain * alphaSum * (1.0f / 12.0f);
-  float step = denominator > 0.0f ? change * (1.0f / 12.0f) / denominator : 0.0f;
+  /* A change within float rounding of the radiance (below 2^-18 of it) is left to the plain
+   * sweep: amplified by 1 / denominator every sweep, rounding would otherwise keep the iterate
+   * moving at a relative residual of about 5e-8 (measured at albedo 0.99, 64^3), where the
+   * plain sweep comes to rest. */
+  float step = (denominator > 0.0f && RTE_FABS(change) > total * 3.8e-6f)
+    ? change * (1.0f / 12.0f) / denominator : 0.0f;
+  /* a decrease is limited so that no direction goes below 0 (the sweep itself keeps every
+   * direction non-negative; the fixed point, where step = 0, is not affected) */
   RTE_UNROLL
   for (int e = 0; e < RTE_NUM_DIRS; ++e)
   {
     int plane = rteDirectionPlane(e);
     float a = ((inflowMask >> e) & 1) ? halfAlpha[plane] : alpha[plane];
-    outgoing[e] += a * gain * step;
+    float push = a * gain;
+    if (step < 0.0f && push * step < -outgoing[e])
+    {
+      step = push > 0.0f ? -outgoing[e] / push : step;
+    }
+  }
+  step = step < 0.0f && total <= 0.0f ? 0.0f : step;
+  RTE_UNROLL
+  for (int e = 0; e < RTE_NUM_DIRS; ++e)
+  {
+    int plane = rteDirectionPlane(e);
+    float a = ((inflowMask >> e) & 1) ? halfAlpha[plane] : alpha[plane];
+    outgoing[e] = RTE_FMAX(0.0f, outgoing[e] + a * gain * step);
   }
 }
 
