@@ -361,7 +361,7 @@ struct vtkRTEFCCIteration::Run
     const std::vector<float> nearLight =
       rtevtk::OptionalScalars(attr, rtevtk::kNearLightFluence, n, this->Scale);
     this->Media = rte::OutputMediaFluence(this->Problem, this->Radiance, this->Report.iterations,
-      &diffusion, &nearLight);
+      &diffusion, &nearLight, this->Options.quadrature);
     std::vector<float>& media = this->Media;
     if (this->Slab.parallel.distributed && n > 0)
     {

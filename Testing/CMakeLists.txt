@@ -31,8 +31,9 @@ add_test(NAME Reference.MCXScenes.CPU COMMAND "${RTE_SYSTEM_PYTHON}"
 set_tests_properties(Reference.MCXScenes.CPU PROPERTIES LABELS "reference;accuracy" TIMEOUT 900)
 # The same scenes with the media term from the diffusion solve alone (InitialApproximation's
 # guess, no iteration), with the iteration bootstrapped from it (rte/Diffusion.h), and with the
-# first collisions of the light's own cell left to the lattice (no_near_light, the default before).
-foreach (mode diffusion bootstrap no_near_light)
+# first collisions of the light's own cell left to the lattice (no_near_light, the default before),
+# and with the midpoint in-scatter rule (midpoint, the default before the thick-step rule).
+foreach (mode diffusion bootstrap no_near_light midpoint)
   add_test(NAME Reference.MCXScenes.${mode}.CPU COMMAND "${RTE_SYSTEM_PYTHON}"
     "${CMAKE_CURRENT_SOURCE_DIR}/Python/check_mcx_scenes.py" --solver "$<TARGET_FILE:rte_solve>"
     --backend CPU --mode ${mode} --check --work "${CMAKE_CURRENT_BINARY_DIR}/mcx_scenes_${mode}_cpu")

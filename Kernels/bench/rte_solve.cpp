@@ -260,7 +260,7 @@ int main(int argc, char** argv)
   }
   std::vector<float> media =
     rte::OutputMediaFluence(r.problem, r.radiance, r.report.iterations, &r.initial.diffusionFluence,
-                            &r.initial.nearLightFluence);
+                            &r.initial.nearLightFluence, quadrature);
   const double scale = r.problem.FluenceScale();
   std::string description = backend->Description();
   rte::IterationReport report = r.report;

@@ -329,7 +329,7 @@ Status IterateSlabs(std::vector<SlabState>& states, const IterationOptions& opti
   {
     const Problem& p = states[s].problem;
     Scatter(p, OutputMediaFluence(p, radiance[s], reports[s].iterations, &states[s].initial.diffusionFluence,
-                                  &states[s].initial.nearLightFluence),
+                                  &states[s].initial.nearLightFluence, options.quadrature),
             p.FluenceScale(), result.mediaFluence);
   }
   return Status::Success();

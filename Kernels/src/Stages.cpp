@@ -1220,12 +1220,15 @@ static Status RunFCCIterationUnguarded(Backend& backend, const Problem& problem,
   return run.Execute();
 }
 
-std::vector<float> MediaFluence(const Problem& problem, const RadianceField& radiance)
+std::vector<float> MediaFluence(const Problem& problem, const RadianceField& radiance,
+                                InScatterQuadrature quadrature)
 {
   const RteLattice lat = problem.lattice;
   const std::size_t n = problem.StoredPoints();
   std::vector<float> out(n, 0.0f);
-  float incoming[RTE_NUM_DIRS], outgoing[RTE_NUM_DIRS];
+  float incoming[RTE_NUM_DIRS], outgoing[RTE_NUM_DIRS], stepLength[3];
+  rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
+  const int rule = InScatterRule(quadrature);
   for (int k = 0; k < lat.nz; ++k)
   {
     for (int j = 0; j < lat.ny; ++j)
@@ -1238,7 +1241,10 @@ std::vector<float> MediaFluence(const Problem& problem, const RadianceField& rad
         {
           outgoing[d] = radiance.data[d * n + p];
         }
-        out[p] = rteMediaFluencePoint(incoming, outgoing);
+        float alpha[3], weight[3];
+        rtePlaneOpacities(problem.extinction[p], stepLength, alpha);
+        rteInScatterWeights(rule, alpha, weight);
+        out[p] = rteMediaFluencePoint(incoming, outgoing, weight);
       }
     }
   }
@@ -1247,14 +1253,15 @@ std::vector<float> MediaFluence(const Problem& problem, const RadianceField& rad
 
 std::vector<float> OutputMediaFluence(const Problem& problem, const RadianceField& radiance,
                                       int iterations, const std::vector<float>* diffusionFluence,
-                                      const std::vector<float>* nearLightFluence)
+                                      const std::vector<float>* nearLightFluence,
+                                      InScatterQuadrature quadrature)
 {
   std::vector<float> out;
   if (iterations == 0 && diffusionFluence && diffusionFluence->size() == problem.StoredPoints() &&
       !diffusionFluence->empty())
     out = *diffusionFluence;
   else
-    out = MediaFluence(problem, radiance);
+    out = MediaFluence(problem, radiance, quadrature);
   if (nearLightFluence && nearLightFluence->size() == out.size())
     for (std::size_t p = 0; p < out.size(); ++p)
       out[p] += (*nearLightFluence)[p];
@@ -1319,7 +1326,7 @@ EnergyBalance ComputeEnergyBalance(const Problem& problem, const std::vector<flo
                              &sourcePower);
         b.mediaAbsorbed += absorbed;
         b.mediaAbsorbedFromFluence += (1.0 - problem.albedo[p]) * problem.extinction[p] *
-          rteMediaFluencePoint(incoming, outgoing) * volume;
+          rteMediaFluencePoint(incoming, outgoing, weight) * volume;
         b.mediaEscaped += escaped;
         b.sourcePower += sourcePower;
         // what the source hands to the media term (ScatteringCells)

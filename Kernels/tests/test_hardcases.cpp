@@ -7,8 +7,11 @@
 // Every case asserts: all outputs finite and non-negative; the residual bounded and, after the
 // first few iterations, non-increasing (above the float rounding floor); the stop reason
 // expected (Converged, or IterationLimit for the slow cases; nothing else); for the cases run
-// to convergence, the physical energy balance |scattered - absorbed - escaped| within 0.2 of the
-// emitted power (coarse lattices; measured up to 0.19 at g = 0.99, 0.15 around a void) and, in
+// to convergence, the physical energy balance |scattered - absorbed - escaped| within 0.3 of the
+// emitted power (coarse lattices; the midpoint rule measured up to 0.19 at g = 0.99, 0.15 around
+// a void; the thick-step rule, the default, 0.25 and 0.27: its sigma_a phi V and the lattice's
+// own absorption differ more at 2.8 mean free paths per step, while its absorbed power against
+// MCX is within 0.1-2.6 % on the thick scenes, Reference.MCXScenes) and, in
 // homogeneous media, the discrete bookkeeping (source = absorbed + escaped) within 1e-3; the
 // same answer as the CPU backend within 1e-4 (relative L2); the same answer on 2
 // slabs (halo exchange every iteration) within 1e-5, and on 3 slabs exchanging every 4th
@@ -97,9 +100,9 @@ void RunCase(const char* name, const rte::Scene& scene, Expect ex)
   RTE_CHECK(r.report.reason == want, "%s: stop reason %s, expected %s", name, rte::StopReasonName(r.report.reason),
     rte::StopReasonName(want));
   // energy: (1) what the direct light scatters goes into the media term and is absorbed or
-  // escapes: |scattered - absorbed - escaped| / P <= 0.2 (coarse lattices of these cases,
-  // optical thickness per step up to 0.7, carry discretisation errors of that order; the
-  // 32^3 test at 0.14 per step measures 1.3%); (2) the direct term never deposits markedly
+  // escapes: |scattered - absorbed - escaped| / P <= 0.3 (coarse lattices of these cases,
+  // optical thickness per step up to 2.8, carry discretisation errors of that order, see the
+  // header; the 32^3 test at 0.14 per step measures 1.3%); (2) the direct term never deposits markedly
   // more than is emitted; (3) in homogeneous media the discrete bookkeeping of eq. 10
   // (source = absorbed + escaped) closes to 1e-3 at convergence.
   double imbalance = 0.0;
@@ -109,7 +112,7 @@ void RunCase(const char* name, const rte::Scene& scene, Expect ex)
       r.problem, r.initial.opticalDepth, r.initial.source, r.radiance);
     const double scattered = eb.directCollided - eb.directAbsorbed;
     imbalance = std::fabs(scattered - eb.mediaAbsorbedFromFluence - eb.mediaEscaped) / eb.emitted;
-    RTE_CHECK(imbalance <= 0.2, "%s: energy imbalance %.3e of the emitted power", name, imbalance);
+    RTE_CHECK(imbalance <= 0.3, "%s: energy imbalance %.3e of the emitted power (tolerance 0.3)", name, imbalance);
     RTE_CHECK(eb.directCollided <= 1.1 * eb.emitted, "%s: the direct term deposits %.3f of the emitted power",
       name, eb.directCollided / eb.emitted);
     if (ex.homogeneous && eb.directScattered > 0.0)

@@ -320,8 +320,10 @@ void TestIterationErrorEstimate()
       const double estimate = r.report.history.back().iterationError;
       RTE_REPORT("%s after %d iterations: true iteration error %.3e, estimate %.3e (ratio %.2f)",
         kind == 0 ? "cloud" : "cube", its, truth, estimate, estimate / truth);
-      if (its == 60)
-        RTE_CHECK(estimate > 0.0, "no iteration-error estimate after 60 iterations");
+      // (an estimate needs a settled rate: not at the float floor, where the cloud is after 60
+      // iterations with the thick-step rule, 2e-6)
+      if (its == 60 && truth > 1e-5)
+        RTE_CHECK(estimate > 0.0, "no iteration-error estimate after 60 iterations (true error %.1e)", truth);
       if (truth > 1e-5 && estimate > 0.0) // -1: not yet estimated (the rate has not settled)
         RTE_CHECK(estimate > 0.3 * truth && estimate < 3.0 * truth,
           "iteration-error estimate %.3e vs true %.3e after %d iterations", estimate, truth, its);

@@ -47,15 +47,33 @@ MODES = {
     # the FCC iteration without near-light scattering (NearLightCells -1: every first collision
     # scattered by the lattice; the default before 2026-12-18)
     "no_near_light": ["--near-light", "-1"],
+    # the FCC iteration with the midpoint in-scatter rule (InScatterQuadrature Midpoint, the
+    # default before the thick-step rule of 2026-12-18)
+    "midpoint": ["--quadrature", "midpoint"],
 }
 # mode -> scene -> (l2, mean_rel, |absorbed|) regression bounds, set on 2026-12-15 from the CPU
 # backend's runs (docs/accuracy/mcx_scenes_<mode>.json) at about 1.25x the measured errors, and
 # at the 1 % target for the absorbed power where that is met; tissue_g09 and two_layers on
 # 2026-12-18 with the transport correction (TransportCorrection Auto: g 0.9 and 0.8).
 BOUNDS = {
-    # 2026-12-18, the default pipeline with near-light scattering (NearLightCells 0), about 1.25x
-    # the errors of docs/accuracy/mcx_scenes_iterated.json
+    # 2026-12-18, the default pipeline (the thick-step in-scatter rule, near-light scattering of
+    # the light's own cell), about 1.25x the errors of docs/accuracy/mcx_scenes_iterated.json
     "iterated": {
+        "albedo050": (0.178, 0.506, 0.01),
+        "albedo090": (0.096, 0.127, 0.01),
+        "albedo099": (0.041, 0.052, 0.01),
+        "fog_thin_g06": (0.357, 0.387, 0.058),
+        "inclusion": (0.07, 0.149, 0.027),
+        "light_outside": (0.077, 0.088, 0.033),
+        "smoke_thin": (0.097, 0.176, 0.011),
+        "thin_albedo090": (0.142, 0.129, 0.01),
+        "tissue_g09": (0.119, 0.141, 0.01),
+        "two_layers": (0.131, 0.104, 0.01),
+        "void_near_light": (0.226, 0.213, 0.01),
+    },
+    # the midpoint rule (the default before the thick-step rule): the bounds the default pipeline
+    # had before it, 2026-12-18 (docs/accuracy/mcx_scenes_midpoint.json)
+    "midpoint": {
         "albedo050": (0.21, 0.88, 0.01),
         "albedo090": (0.12, 1.56, 0.01),
         "albedo099": (0.20, 0.49, 0.03),
@@ -69,19 +87,19 @@ BOUNDS = {
         "fog_thin_g06": (0.36, 0.39, 0.057),
     },
 }
-# without near-light scattering: the bounds of the iteration before it (2026-12-15/18)
+# without near-light scattering (with the thick-step rule), 2026-12-18, about 1.25x
 BOUNDS["no_near_light"] = {
-    "albedo050": (0.38, 0.98, 0.01),
-    "albedo090": (0.18, 1.6, 0.01),
-    "albedo099": (0.21, 0.50, 0.03),
-    "inclusion": (0.44, 1.36, 0.04),
-    "light_outside": (0.22, 0.35, 0.10),
-    "thin_albedo090": (0.27, 0.16, 0.01),
-    "tissue_g09": (0.29, 0.44, 0.01),
-    "two_layers": (0.28, 0.46, 0.01),
-    "void_near_light": (0.47, 1.42, 0.01),
-    "smoke_thin": (0.17, 0.20, 0.012),
-    "fog_thin_g06": (0.51, 0.42, 0.058),
+    "albedo050": (0.359, 0.623, 0.01),
+    "albedo090": (0.166, 0.131, 0.01),
+    "albedo099": (0.075, 0.06, 0.01),
+    "fog_thin_g06": (0.511, 0.416, 0.059),
+    "inclusion": (0.429, 0.4, 0.027),
+    "light_outside": (0.077, 0.088, 0.033),
+    "smoke_thin": (0.167, 0.196, 0.012),
+    "thin_albedo090": (0.266, 0.153, 0.01),
+    "tissue_g09": (0.285, 0.25, 0.01),
+    "two_layers": (0.276, 0.202, 0.01),
+    "void_near_light": (0.448, 0.473, 0.01),
 }
 BOUNDS["analytic"] = BOUNDS["iterated"]
 # diffusion and bootstrap: 2026-12-18, with near-light scattering (NearLightCells 0, the default)
@@ -98,18 +116,19 @@ BOUNDS["diffusion"] = {
     "smoke_thin": (0.067, 0.12, 0.069),
     "fog_thin_g06": (0.47, 0.77, 0.65),
 }
+# 2026-12-18, with the thick-step rule (the bootstrap gathers with it), about 1.25x
 BOUNDS["bootstrap"] = {
-    "albedo050": (0.25, 1.15, 0.01),
-    "albedo090": (0.14, 0.92, 0.01),
-    "albedo099": (0.10, 0.29, 0.0115),
-    "inclusion": (0.12, 0.42, 0.082),
-    "light_outside": (0.076, 0.23, 0.015),
+    "albedo050": (0.214, 0.751, 0.01),
+    "albedo090": (0.14, 0.667, 0.01),
+    "albedo099": (0.125, 0.303, 0.01),
+    "fog_thin_g06": (0.36, 0.393, 0.055),
+    "inclusion": (0.145, 0.388, 0.01),
+    "light_outside": (0.051, 0.274, 0.095),
+    "smoke_thin": (0.098, 0.179, 0.011),
     "thin_albedo090": (0.154, 0.149, 0.01),
-    "tissue_g09": (0.145, 0.333, 0.01),
-    "two_layers": (0.158, 0.236, 0.014),
-    "void_near_light": (0.29, 0.72, 0.032),
-    "smoke_thin": (0.098, 0.18, 0.011),
-    "fog_thin_g06": (0.36, 0.39, 0.055),
+    "tissue_g09": (0.148, 0.3, 0.01),
+    "two_layers": (0.159, 0.241, 0.014),
+    "void_near_light": (0.283, 0.574, 0.017),
 }
 
 

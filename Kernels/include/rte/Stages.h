@@ -153,9 +153,12 @@ Status RunFCCIteration(Backend& backend, const Problem& problem, const RadianceF
                        IterationReport& report, Communicator* communicator = nullptr,
                        const ProgressFunction& progress = ProgressFunction());
 
-// Media fluence phi_m(p) = w sum_d (I_d + L_d) / 2 per stored point (the mean of the incoming
-// and outgoing radiance, a second-order estimate at p by the symmetry of the 12 directions).
-std::vector<float> MediaFluence(const Problem& problem, const RadianceField& radiance);
+// Media fluence phi_m(p) = w sum_d M_d per stored point, M_d = w_d I_d + (1 - w_d) L_d the
+// radiance the in-scattering of `quadrature` gathers (rteMediaFluencePoint; for the midpoint rule
+// the mean of the incoming and outgoing radiance, a second-order estimate at p by the symmetry
+// of the 12 directions).
+std::vector<float> MediaFluence(const Problem& problem, const RadianceField& radiance,
+                                InScatterQuadrature quadrature = InScatterQuadrature::ThickStep);
 
 // The media fluence an output reports: the diffusion solve's own fluence `diffusionFluence`
 // (InitialApproximationResult::diffusionFluence) when the media term is that solve's guess, not
@@ -165,7 +168,8 @@ std::vector<float> MediaFluence(const Problem& problem, const RadianceField& rad
 // `nearLightFluence` (InitialApproximationResult::nearLightFluence; null or empty: none) is added.
 std::vector<float> OutputMediaFluence(const Problem& problem, const RadianceField& radiance,
                                       int iterations, const std::vector<float>* diffusionFluence,
-                                      const std::vector<float>* nearLightFluence = nullptr);
+                                      const std::vector<float>* nearLightFluence = nullptr,
+                                      InScatterQuadrature quadrature = InScatterQuadrature::ThickStep);
 // sigma_a * mediaFluence * V summed over the owned points (world power units).
 double MediaAbsorbedPower(const Problem& problem, const std::vector<float>& mediaFluence);
 

@@ -301,19 +301,25 @@ RTE_FN int rteGatherIncoming(const RTE_GLOBAL float* radiance, RteLattice lat, i
 }
 
 /* ------------------------------------------------------------------ outputs and bookkeeping
- * Media fluence at p: phi_m = w sum_d (I_d + L_d) / 2. I_d is the radiance one step upstream
- * of p and L_d the radiance at p; their mean is the radiance at the step's midpoint, and the 12
- * midpoints are symmetric about p, so this is a second-order estimate of the fluence at p
- * (and its absorption sigma_a phi_m V matches the discrete absorption to second order). */
-RTE_FN float rteMediaFluencePoint(const float* incoming, const float* outgoing)
+ * Media fluence at p: phi_m = w sum_d M_d with M_d = w_d I_d + (1 - w_d) L_d, the radiance the
+ * in-scattering gathers (rteTransportUpdate; `weight` per plane from rteInScatterWeights). I_d
+ * is the radiance one step upstream of p and L_d the radiance at p. For the midpoint rule
+ * (w = 1/2) M is the radiance at the step's midpoint, and the 12 midpoints are symmetric about
+ * p, so this is a second-order estimate of the fluence at p (and its absorption
+ * sigma_a phi_m V matches the discrete absorption to second order). For the thick-step rule it
+ * is the fluence the update scatters (measured against MCX, 2026-12-18: on the light-outside
+ * scene L2 6.1 % against 9.9 % for the midpoint mean, absorbed power -2.6 % against -5.1 %). */
+RTE_FN float rteMediaFluencePoint(const float* incoming, const float* outgoing,
+                                  const float* weight)
 {
   float s = 0.0f;
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
-    s += incoming[d] + outgoing[d];
+    float w = weight[rteDirectionPlane(d)];
+    s += w * incoming[d] + (1.0f - w) * outgoing[d];
   }
-  return 0.5f * RTE_DIR_WEIGHT * s;
+  return RTE_DIR_WEIGHT * s;
 }
 
 /* Discrete energy bookkeeping of eq. 10 at one point. A beam of direction e at a point of
