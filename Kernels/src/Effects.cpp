@@ -279,8 +279,8 @@ EffectsDecision DecideEffects(const Scene& scene, const SceneAnalysis& a, Effect
       d.notes.push_back(Fmt("transport optical extent %.3g >= %.0f (diffusive): the diffusion solve "
                             "alone (FCCIteration NumberOfIterations = 0) was measured closer to Monte "
                             "Carlo than the converged iteration on every such reference scene "
-                            "(extents 12.8-64: L2 1.1-11 %% against 9.4-18 %%, with the transport correction where g >= 0.7 "
-                            "and near-light scattering)",
+                            "(extents 12.8-64: L2 1.1-11 %% against 3.2-18 %%, with the transport correction where g >= 0.7, "
+                            "near-light scattering and the thick-step rule)",
         a.transportOpticalExtent, kDiffusiveTransportExtent));
     else if (a.transportOpticalExtent < kThinTransportExtent)
       d.notes.push_back(Fmt("transport optical extent %.3g < %.0f (thin): iterate; the diffusion solve "

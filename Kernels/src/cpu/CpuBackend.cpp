@@ -101,7 +101,7 @@ enum ScatteringMode
 };
 
 // One point: rteTransportUpdate on the gathered values; adds |change| and the sum to ch, mag.
-template <int Mode, bool Inflow, bool Residual>
+template <int Mode, bool Inflow, bool Residual, bool Implicit>
 __attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, std::int64_t i, float weight,
                                                       float& ch, float& mag)
 {
@@ -126,7 +126,7 @@ __attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, std::
   upstreamWeight[2] = s.weight[2][i];
   if (Mode == ScatterIsotropic)
   {
-    rteTransportUpdateIsotropic(incoming, previous, upstreamWeight, s.implicitMean, q, alpha,
+    rteTransportUpdateIsotropic(incoming, previous, upstreamWeight, Implicit ? 1 : 0, q, alpha,
                                 s.albedo[i], inflow, out);
   }
   else
@@ -140,7 +140,7 @@ __attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, std::
     {
       rtePhaseKernel(s.phaseTable, s.anisotropy[i], kappa);
     }
-    rteTransportUpdate(incoming, previous, upstreamWeight, s.implicitMean, q, alpha, s.albedo[i],
+    rteTransportUpdate(incoming, previous, upstreamWeight, Implicit ? 1 : 0, q, alpha, s.albedo[i],
                        kappa, inflow, out);
   }
   float c = 0.0f, m = 0.0f;
@@ -162,7 +162,7 @@ __attribute__((always_inline)) inline void SweepPoint(const RowStreams& s, std::
 }
 
 // kSweepBlock points from `first`; points before countFrom were counted already.
-template <int Mode, bool Inflow, bool Residual>
+template <int Mode, bool Inflow, bool Residual, bool Implicit>
 __attribute__((always_inline)) inline void SweepBlock(const RowStreams& s, std::int64_t first,
                                                       std::int64_t countFrom, float& ch, float& mag)
 {
@@ -170,7 +170,7 @@ __attribute__((always_inline)) inline void SweepBlock(const RowStreams& s, std::
 #pragma GCC ivdep
   for (std::int64_t q = 0; q < kSweepBlock; ++q)
   {
-    SweepPoint<Mode, Inflow, Residual>(s, first + q, first + q >= countFrom ? 1.0f : 0.0f, c, m);
+    SweepPoint<Mode, Inflow, Residual, Implicit>(s, first + q, first + q >= countFrom ? 1.0f : 0.0f, c, m);
   }
   ch += c;
   mag += m;
@@ -178,7 +178,7 @@ __attribute__((always_inline)) inline void SweepBlock(const RowStreams& s, std::
 
 // A whole row of nx points: the blocks that hold an end point (or every block of a row on the
 // lattice's boundary) take the inflow masks into account, the others do not need to.
-template <int Mode, bool Residual>
+template <int Mode, bool Residual, bool Implicit>
 __attribute__((always_inline)) inline void SweepRowPoints(const RowStreams& s, std::int64_t nx,
                                                           float& change, float& magnitude)
 {
@@ -188,7 +188,7 @@ __attribute__((always_inline)) inline void SweepRowPoints(const RowStreams& s, s
 #pragma GCC ivdep
     for (std::int64_t i = 0; i < nx; ++i)
     {
-      SweepPoint<Mode, true, Residual>(s, i, 1.0f, ch, mag);
+      SweepPoint<Mode, true, Residual, Implicit>(s, i, 1.0f, ch, mag);
     }
   }
   else
@@ -198,14 +198,14 @@ __attribute__((always_inline)) inline void SweepRowPoints(const RowStreams& s, s
     for (; ib + kSweepBlock <= nx; ib += kSweepBlock)
     {
       if (boundaryRow || ib == 0 || ib + kSweepBlock == nx)
-        SweepBlock<Mode, true, Residual>(s, ib, ib, ch, mag);
+        SweepBlock<Mode, true, Residual, Implicit>(s, ib, ib, ch, mag);
       else
-        SweepBlock<Mode, false, Residual>(s, ib, ib, ch, mag);
+        SweepBlock<Mode, false, Residual, Implicit>(s, ib, ib, ch, mag);
     }
     if (ib < nx)
     {
       // the last block, shifted back to end at the row's end
-      SweepBlock<Mode, true, Residual>(s, nx - kSweepBlock, ib, ch, mag);
+      SweepBlock<Mode, true, Residual, Implicit>(s, nx - kSweepBlock, ib, ch, mag);
     }
   }
   change = ch;
@@ -220,25 +220,52 @@ void SweepRow(const RowStreams& s, int mode, bool residual, std::int64_t nx, flo
 {
   *change = 0.0f;
   *magnitude = 0.0f;
+  // the thick-step rule's implicit isotropic step is a separate instantiation, so that the
+  // midpoint and upstream rules' loops stay as they were
+  if (s.implicitMean)
+  {
+    switch (mode * 2 + (residual ? 1 : 0))
+    {
+      case ScatterIsotropic * 2:
+        SweepRowPoints<ScatterIsotropic, false, true>(s, nx, *change, *magnitude);
+        break;
+      case ScatterIsotropic * 2 + 1:
+        SweepRowPoints<ScatterIsotropic, true, true>(s, nx, *change, *magnitude);
+        break;
+      case ScatterUniform * 2:
+        SweepRowPoints<ScatterUniform, false, true>(s, nx, *change, *magnitude);
+        break;
+      case ScatterUniform * 2 + 1:
+        SweepRowPoints<ScatterUniform, true, true>(s, nx, *change, *magnitude);
+        break;
+      case ScatterVarying * 2:
+        SweepRowPoints<ScatterVarying, false, true>(s, nx, *change, *magnitude);
+        break;
+      default:
+        SweepRowPoints<ScatterVarying, true, true>(s, nx, *change, *magnitude);
+        break;
+    }
+    return;
+  }
   switch (mode * 2 + (residual ? 1 : 0))
   {
     case ScatterIsotropic * 2:
-      SweepRowPoints<ScatterIsotropic, false>(s, nx, *change, *magnitude);
+      SweepRowPoints<ScatterIsotropic, false, false>(s, nx, *change, *magnitude);
       break;
     case ScatterIsotropic * 2 + 1:
-      SweepRowPoints<ScatterIsotropic, true>(s, nx, *change, *magnitude);
+      SweepRowPoints<ScatterIsotropic, true, false>(s, nx, *change, *magnitude);
       break;
     case ScatterUniform * 2:
-      SweepRowPoints<ScatterUniform, false>(s, nx, *change, *magnitude);
+      SweepRowPoints<ScatterUniform, false, false>(s, nx, *change, *magnitude);
       break;
     case ScatterUniform * 2 + 1:
-      SweepRowPoints<ScatterUniform, true>(s, nx, *change, *magnitude);
+      SweepRowPoints<ScatterUniform, true, false>(s, nx, *change, *magnitude);
       break;
     case ScatterVarying * 2:
-      SweepRowPoints<ScatterVarying, false>(s, nx, *change, *magnitude);
+      SweepRowPoints<ScatterVarying, false, false>(s, nx, *change, *magnitude);
       break;
     default:
-      SweepRowPoints<ScatterVarying, true>(s, nx, *change, *magnitude);
+      SweepRowPoints<ScatterVarying, true, false>(s, nx, *change, *magnitude);
       break;
   }
 }

@@ -162,44 +162,45 @@ RTE_HOT_FN void rteImplicitMeanStep(const float* previous, const float* weight,
                                     const float* alpha, const float* halfAlpha, float albedo,
                                     int inflowMask, float* outgoing)
 {
-  float change = 0.0f, alphaSum = 0.0f, total = 0.0f;
+  /* written without branches or guarded divisions (selects and plain comparisons only), so
+   * that the CPU backend's loop over points stays one SIMD body */
+  float change = 0.0f, alphaSum = 0.0f, total = 0.0f, lowest = outgoing[0], alphaMax = 0.0f;
+  float a[RTE_NUM_DIRS];
   RTE_UNROLL
   for (int e = 0; e < RTE_NUM_DIRS; ++e)
   {
     change += outgoing[e] - previous[e];
     total += outgoing[e];
+    lowest = outgoing[e] < lowest ? outgoing[e] : lowest;
     int plane = rteDirectionPlane(e);
-    alphaSum += ((inflowMask >> e) & 1) ? halfAlpha[plane] : alpha[plane];
+    a[e] = ((inflowMask >> e) & 1) ? halfAlpha[plane] : alpha[plane];
+    alphaSum += a[e];
+    alphaMax = a[e] > alphaMax ? a[e] : alphaMax;
   }
   float cw = 1.0f - (weight[0] + weight[1] + weight[2]) * (1.0f / 3.0f);
   float gain = albedo * cw;
+  /* >= 1 - (1 - RTE_THICK_STEP_MIN_WEIGHT) = 0.02 for w from rteThickStepWeight */
   float denominator = 1.0f - gain * alphaSum * (1.0f / 12.0f);
+  denominator = denominator > 1e-3f ? denominator : 1e-3f;
   /* A change within float rounding of the radiance (below 2^-18 of it) is left to the plain
    * sweep: amplified by 1 / denominator every sweep, rounding would otherwise keep the iterate
    * moving at a relative residual of about 5e-8 (measured at albedo 0.99, 64^3), where the
    * plain sweep comes to rest. */
-  float step = (denominator > 0.0f && RTE_FABS(change) > total * 3.8e-6f)
-    ? change * (1.0f / 12.0f) / denominator : 0.0f;
-  /* a decrease is limited so that no direction goes below 0 (the sweep itself keeps every
-   * direction non-negative; the fixed point, where step = 0, is not affected) */
+  float active = RTE_FABS(change) > total * 3.8e-6f ? 1.0f : 0.0f;
+  float step = active * change * (1.0f / 12.0f) / denominator;
+  /* A decrease is limited so that no direction goes below 0: every direction moves by at most
+   * gain alphaMax |step|, so |step| <= lowest / (gain alphaMax) keeps them all non-negative (the
+   * sweep itself keeps every direction non-negative; the fixed point, where step = 0, is not
+   * affected). */
+  float reach = gain * alphaMax;
+  reach = reach > 1e-30f ? reach : 1e-30f;
+  float floorStep = -(lowest > 0.0f ? lowest : 0.0f) / reach;
+  step = step > floorStep ? step : floorStep;
   RTE_UNROLL
   for (int e = 0; e < RTE_NUM_DIRS; ++e)
   {
-    int plane = rteDirectionPlane(e);
-    float a = ((inflowMask >> e) & 1) ? halfAlpha[plane] : alpha[plane];
-    float push = a * gain;
-    if (step < 0.0f && push * step < -outgoing[e])
-    {
-      step = push > 0.0f ? -outgoing[e] / push : step;
-    }
-  }
-  step = step < 0.0f && total <= 0.0f ? 0.0f : step;
-  RTE_UNROLL
-  for (int e = 0; e < RTE_NUM_DIRS; ++e)
-  {
-    int plane = rteDirectionPlane(e);
-    float a = ((inflowMask >> e) & 1) ? halfAlpha[plane] : alpha[plane];
-    outgoing[e] = RTE_FMAX(0.0f, outgoing[e] + a * gain * step);
+    float v = outgoing[e] + a[e] * gain * step;
+    outgoing[e] = v > 0.0f ? v : 0.0f;
   }
 }
 
