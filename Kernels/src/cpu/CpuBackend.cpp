@@ -212,6 +212,36 @@ __attribute__((always_inline)) inline void SweepRowPoints(const RowStreams& s, s
   magnitude = mag;
 }
 
+// One row for a scattering mode and residual flag; Implicit: the thick-step rule's implicit
+// isotropic step, a separate instantiation so that the midpoint and upstream rules' loops stay
+// as they were
+template <bool Implicit>
+__attribute__((always_inline)) inline void SweepRowFor(const RowStreams& s, int mode, bool residual,
+                                                       std::int64_t nx, float* change, float* magnitude)
+{
+  switch (mode * 2 + (residual ? 1 : 0))
+  {
+    case ScatterIsotropic * 2:
+      SweepRowPoints<ScatterIsotropic, false, Implicit>(s, nx, *change, *magnitude);
+      break;
+    case ScatterIsotropic * 2 + 1:
+      SweepRowPoints<ScatterIsotropic, true, Implicit>(s, nx, *change, *magnitude);
+      break;
+    case ScatterUniform * 2:
+      SweepRowPoints<ScatterUniform, false, Implicit>(s, nx, *change, *magnitude);
+      break;
+    case ScatterUniform * 2 + 1:
+      SweepRowPoints<ScatterUniform, true, Implicit>(s, nx, *change, *magnitude);
+      break;
+    case ScatterVarying * 2:
+      SweepRowPoints<ScatterVarying, false, Implicit>(s, nx, *change, *magnitude);
+      break;
+    default:
+      SweepRowPoints<ScatterVarying, true, Implicit>(s, nx, *change, *magnitude);
+      break;
+  }
+}
+
 #if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
 __attribute__((target_clones("avx512f", "avx2", "default")))
 #endif
@@ -220,54 +250,10 @@ void SweepRow(const RowStreams& s, int mode, bool residual, std::int64_t nx, flo
 {
   *change = 0.0f;
   *magnitude = 0.0f;
-  // the thick-step rule's implicit isotropic step is a separate instantiation, so that the
-  // midpoint and upstream rules' loops stay as they were
   if (s.implicitMean)
-  {
-    switch (mode * 2 + (residual ? 1 : 0))
-    {
-      case ScatterIsotropic * 2:
-        SweepRowPoints<ScatterIsotropic, false, true>(s, nx, *change, *magnitude);
-        break;
-      case ScatterIsotropic * 2 + 1:
-        SweepRowPoints<ScatterIsotropic, true, true>(s, nx, *change, *magnitude);
-        break;
-      case ScatterUniform * 2:
-        SweepRowPoints<ScatterUniform, false, true>(s, nx, *change, *magnitude);
-        break;
-      case ScatterUniform * 2 + 1:
-        SweepRowPoints<ScatterUniform, true, true>(s, nx, *change, *magnitude);
-        break;
-      case ScatterVarying * 2:
-        SweepRowPoints<ScatterVarying, false, true>(s, nx, *change, *magnitude);
-        break;
-      default:
-        SweepRowPoints<ScatterVarying, true, true>(s, nx, *change, *magnitude);
-        break;
-    }
-    return;
-  }
-  switch (mode * 2 + (residual ? 1 : 0))
-  {
-    case ScatterIsotropic * 2:
-      SweepRowPoints<ScatterIsotropic, false, false>(s, nx, *change, *magnitude);
-      break;
-    case ScatterIsotropic * 2 + 1:
-      SweepRowPoints<ScatterIsotropic, true, false>(s, nx, *change, *magnitude);
-      break;
-    case ScatterUniform * 2:
-      SweepRowPoints<ScatterUniform, false, false>(s, nx, *change, *magnitude);
-      break;
-    case ScatterUniform * 2 + 1:
-      SweepRowPoints<ScatterUniform, true, false>(s, nx, *change, *magnitude);
-      break;
-    case ScatterVarying * 2:
-      SweepRowPoints<ScatterVarying, false, false>(s, nx, *change, *magnitude);
-      break;
-    default:
-      SweepRowPoints<ScatterVarying, true, false>(s, nx, *change, *magnitude);
-      break;
-  }
+    SweepRowFor<true>(s, mode, residual, nx, change, magnitude);
+  else
+    SweepRowFor<false>(s, mode, residual, nx, change, magnitude);
 }
 
 class CpuIteration : public IterationSession
