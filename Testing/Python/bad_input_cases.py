@@ -122,6 +122,10 @@ out.SetSpacing(1.0, -1.0, 1.0)
      lambda ns: ns["RTEFCCIteration"](Input=_init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"]),
                                       HaloExchangePeriod=0),
      ["HaloExchangePeriod is 0"]),
+    ("properties", "InScatterQuadrature 3",
+     lambda ns: ns["RTEFCCIteration"](Input=_init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"]),
+                                      InScatterQuadrature=3),
+     ["InScatterQuadrature is 3", "2 (Thick step)"]),
     ("properties", "ViewDirection 0 0 0",
      lambda ns: ns["RTEVolumeRender"](Input=ns["RTEFCCIteration"](
          Input=_init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"]), NumberOfIterations=2),
