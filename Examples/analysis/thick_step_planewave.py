@@ -68,18 +68,21 @@ def exact_kappa(albedo):
     return lo
 
 
+MIN_WEIGHT = 0.02  # RTE_THICK_STEP_MIN_WEIGHT
+
+
 def thick_step_weight(alpha):
     """rteThickStepWeight (Transport.h), in double"""
     if not alpha > 0.0:
         return 0.5
     if alpha >= 1.0:
-        return 0.0
+        return MIN_WEIGHT
     tau = -math.log(1.0 - alpha)
     if tau < 0.1:
         return 0.5 - tau / 6.0 + tau ** 3 / 103.0
     b = (1.0 - alpha) / alpha
     w = (1.0 / (tau * tau) - 0.5 * b - b * b) / (0.5 + b)
-    return min(0.5, max(0.0, w))
+    return min(0.5, max(MIN_WEIGHT, w))
 
 
 def main():
