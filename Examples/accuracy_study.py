@@ -454,7 +454,7 @@ for ax, metric, title in zip(axes, ("error", "profile"), ("point-wise", "radial 
     ax.set_title("%s error against time: %d^3 cube, sigma_t 0.2, g 0" % (title, N))
     ax.legend(fontsize=7)
 fig.tight_layout()
-fig.savefig(os.path.join(args.out, "error_vs_time.png"), dpi=110)
+fig.savefig(os.path.join(args.out, "study_error_vs_time.png"), dpi=110)
 
 fig, ax = plt.subplots(figsize=(6, 4.5))
 rs = RESULTS["resolution"]
@@ -468,4 +468,4 @@ ax.set_title("Discretisation error: the same cube at 0.5x-%gx resolution" % rs[-
 ax.legend(fontsize=8)
 fig.tight_layout()
 fig.savefig(os.path.join(args.out, "resolution.png"), dpi=110)
-say("wrote %s/study.json, tables.md, error_vs_time.png, resolution.png" % args.out)
+say("wrote %s/study.json, tables.md, study_error_vs_time.png, resolution.png" % args.out)

@@ -6,6 +6,8 @@
 //
 //   rte_bench [--backend CPU|OpenCL|CUDA|all] [--sizes 128x128x64,256x256x256,...]
 //             [--iterations N] [--render WxH] [--json out.json] [--threads N]
+//             [--quadrature thick|midpoint|upstream]  (the in-scatter rule; default thick, the
+//             solver's default: the bare sweep and RunFCCIteration both run it)
 //
 // Bytes moved per iteration are counted as the minimum traffic of one Jacobi sweep: every
 // radiance value read once and written once, the source read once and the medium read once
@@ -69,6 +71,8 @@ int main(int argc, char** argv)
   std::string backendArg = "CPU", sizesArg = "128x128x64", jsonPath = "bench.json";
   int iterations = 20, renderW = 512, renderH = 512, threads = 0;
   double maxCpuPoints = 2.0e7; // the CPU backends skip larger grids (minutes of ray marching)
+  rte::InScatterQuadrature quadrature = rte::IterationOptions().quadrature;
+  std::string quadratureName = "thick";
   for (int i = 1; i < argc; ++i)
   {
     std::string a = argv[i];
@@ -87,6 +91,19 @@ int main(int argc, char** argv)
       threads = std::atoi(next().c_str());
     else if (a == "--max-cpu-points")
       maxCpuPoints = std::atof(next().c_str());
+    else if (a == "--quadrature")
+    {
+      quadratureName = next();
+      if (quadratureName != "midpoint" && quadratureName != "upstream" && quadratureName != "thick")
+      {
+        std::fprintf(stderr, "--quadrature is '%s': it must be thick, midpoint or upstream\n",
+                     quadratureName.c_str());
+        return 2;
+      }
+      quadrature = quadratureName == "midpoint" ? rte::InScatterQuadrature::Midpoint
+        : quadratureName == "upstream"          ? rte::InScatterQuadrature::Upstream
+                                                : rte::InScatterQuadrature::ThickStep;
+    }
     else
     {
       std::fprintf(stderr, "unknown argument %s\n", a.c_str());
@@ -123,7 +140,8 @@ int main(int argc, char** argv)
   gethostname(host, sizeof(host) - 1);
   json << "{\n  \"host\": \"" << host << "\", \"cpu\": \"" << cpuModel << "\", \"cpu_threads\": "
        << std::thread::hardware_concurrency() << ", \"iterations_timed\": " << iterations
-       << ",\n  \"runs\": [\n";
+       << ", \"quadrature\": \"" << quadratureName << "\",\n  \"runs\": [\n";
+  std::printf("in-scatter rule: %s\n", quadratureName.c_str());
   bool first = true;
   std::printf("%-8s %-14s %10s %10s %10s %10s %10s %10s %12s %10s %8s\n", "backend", "grid", "init ms",
               "iter ms", "+resid ms", "fcc ms", "fcc/10 ms", "render ms", "Gupd/s", "GB/s", "of peak");
@@ -173,7 +191,7 @@ int main(int argc, char** argv)
 
       std::unique_ptr<rte::IterationSession> session;
       st = backend->CreateIteration(problem, init.source, init.mediaRadiance,
-                                    rte::InScatterQuadrature::Midpoint, session);
+                                    quadrature, session);
       if (!st)
       {
         std::printf("%s\n", st.message.c_str());
@@ -204,6 +222,7 @@ int main(int argc, char** argv)
         io.tolerance = 0.0;
         io.residualInterval = interval;
         io.acceleration = rte::IterationAcceleration::Off;
+        io.quadrature = quadrature;
         rte::RadianceField field = init.mediaRadiance;
         rte::IterationReport report;
         const rte::Status s = rte::RunFCCIteration(*backend, problem, init.source, field, io, report);

@@ -196,20 +196,20 @@ struct Stage
 bool Solve(rte::Backend& backend, const rte::Scene& scene, int iterations, double tolerance,
            std::vector<double>& total, Stage& stage)
 {
-  rte::PipelineOptions po;
+  // as the filters run by default (what the pvbatch study measures)
+  rte::PipelineOptions po = rte::FilterDefaultOptions();
   po.iteration.maxIterations = iterations;
   po.iteration.tolerance = tolerance;
+  rte::Scene prepared = scene;
+  rte::PrepareFilterScene(prepared);
   rte::PipelineResult r;
-  rte::Status st = rte::RunPipeline(backend, scene, po, r);
+  rte::Status st = rte::RunPipeline(backend, prepared, po, r);
   if (!st)
   {
     std::fprintf(stderr, "%s\n", st.message.c_str());
     return false;
   }
-  const std::vector<float> media = rte::MediaFluence(r.problem, r.radiance);
-  total.resize(media.size());
-  for (std::size_t p = 0; p < media.size(); ++p)
-    total[p] = (static_cast<double>(media[p]) + r.initial.directFluence[p]) * r.problem.FluenceScale();
+  total = rte::TotalFluence(r);
   stage.iterations = r.report.iterations;
   stage.seconds = std::min(stage.seconds, r.initialSeconds + r.report.seconds);
   return true;

@@ -215,11 +215,7 @@ int main(int argc, char** argv)
   scene.lights.push_back(l);
 
   // as RTEInitialApproximation's TransportCorrection does (rte_solve always computes the media term)
-  const double gMax = rte::MaxForwardAnisotropy(scene.medium);
-  const bool corrected = rte::TransportCorrectionApplies(transportCorrection, gMax > 0.0,
-    gMax >= rte::kTransportCorrectionAnisotropy, /*mediaTerm=*/true);
-  if (corrected)
-    rte::ApplyTransportCorrection(scene.medium);
+  const bool corrected = rte::PrepareFilterScene(scene, transportCorrection);
   if (refine < 1 || refine > 16)
   {
     std::fprintf(stderr, "--refine is %d: it must be 1 to 16\n", refine);

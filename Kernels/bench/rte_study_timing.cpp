@@ -179,11 +179,14 @@ int main(int argc, char** argv)
         rte::SlabRunOptions so;
         so.slabs = slabs;
         so.backend = kind;
+        so.pipeline = rte::FilterDefaultOptions();
         so.pipeline.iteration.maxIterations = 100000;
         so.pipeline.iteration.tolerance = 1e-6;
         so.pipeline.iteration.haloExchangePeriod = period;
         rte::SlabRunResult r;
-        rte::Status st = rte::RunSlabs(Cube(slabSize, albedo), so, r);
+        rte::Scene cube = Cube(slabSize, albedo);
+        rte::PrepareFilterScene(cube);
+        rte::Status st = rte::RunSlabs(cube, so, r);
         if (!st)
         {
           std::fprintf(stderr, "%d slabs, K %d: %s\n", slabs, period, st.message.c_str());
@@ -226,9 +229,10 @@ int main(int argc, char** argv)
       std::fprintf(stderr, "size %d: must be a multiple of %d\n", n, kBlocks);
       return 2;
     }
-    const rte::Scene s = Cube(n, albedo);
+    rte::Scene s = Cube(n, albedo);
+    rte::PrepareFilterScene(s); // as the filters run by default (what the study measures)
     const double h = static_cast<double>(kCells) / n;
-    rte::PipelineOptions po;
+    rte::PipelineOptions po = rte::FilterDefaultOptions();
     po.iteration.maxIterations = 100000;
     po.iteration.tolerance = 1e-6;
     rte::PipelineResult r;
@@ -238,10 +242,7 @@ int main(int argc, char** argv)
       std::fprintf(stderr, "n = %d: %s\n", n, st.message.c_str());
       return 1;
     }
-    const std::vector<float> media = rte::MediaFluence(r.problem, r.radiance);
-    std::vector<double> total(media.size());
-    for (std::size_t p = 0; p < media.size(); ++p)
-      total[p] = (media[p] + r.initial.directFluence[p]) * r.problem.FluenceScale();
+    const std::vector<double> total = rte::TotalFluence(r);
     double pointwise = 0.0, profile = 0.0;
     Errors(total, n, ref, pointwise, profile);
 

@@ -32,4 +32,36 @@ Status RunPipeline(Backend& backend, const Scene& scene, const PipelineOptions& 
                          options.iteration, result.report);
 }
 
+PipelineOptions FilterDefaultOptions()
+{
+  PipelineOptions options;
+  options.initial.nearLightCells = 0;
+  return options;
+}
+
+bool PrepareFilterScene(Scene& scene, TransportCorrection mode)
+{
+  const double gMax = MaxForwardAnisotropy(scene.medium);
+  const bool corrected = TransportCorrectionApplies(mode, gMax > 0.0,
+    gMax >= kTransportCorrectionAnisotropy, /*mediaTerm=*/true);
+  if (corrected)
+  {
+    ApplyTransportCorrection(scene.medium);
+  }
+  return corrected;
+}
+
+std::vector<double> TotalFluence(const PipelineResult& r, InScatterQuadrature quadrature)
+{
+  const std::vector<float> media = OutputMediaFluence(r.problem, r.radiance, r.report.iterations,
+    &r.initial.diffusionFluence, &r.initial.nearLightFluence, quadrature);
+  const double scale = r.problem.FluenceScale();
+  std::vector<double> total(media.size());
+  for (std::size_t p = 0; p < media.size(); ++p)
+  {
+    total[p] = (static_cast<double>(media[p]) + r.initial.directFluence[p]) * scale;
+  }
+  return total;
+}
+
 } // namespace rte

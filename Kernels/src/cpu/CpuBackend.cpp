@@ -284,10 +284,13 @@ public:
     this->Pack(source.data, this->SourceStore.data() + kSourcePad);
     float stepLength[3];
     rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
+    // The in-scatter weights: per point for the thick-step rule (they depend on the opacity),
+    // else one row of the rule's constant (12 bytes per point only where they vary)
+    this->WeightPerPoint = this->Params.inScatterRule == RTE_INSCATTER_THICK;
     for (int c = 0; c < 3; ++c)
     {
       this->Alpha[c].resize(this->Points);
-      this->Weight[c].resize(this->Points);
+      this->Weight[c].resize(this->WeightPerPoint ? this->Points : static_cast<std::size_t>(lat.nx));
     }
     for (std::size_t p = 0; p < this->Points; ++p)
     {
@@ -297,7 +300,10 @@ public:
       for (int c = 0; c < 3; ++c)
       {
         this->Alpha[c][p] = a[c];
-        this->Weight[c][p] = w[c];
+        if (this->WeightPerPoint || p < this->Weight[c].size())
+        {
+          this->Weight[c][p] = w[c];
+        }
       }
     }
     for (int d = 0; d < RTE_NUM_DIRS; ++d)
@@ -476,7 +482,7 @@ private:
               for (int c = 0; c < 3; ++c)
               {
                 st.alpha[c] = this->Alpha[c].data() + base;
-                st.weight[c] = this->Weight[c].data() + base;
+                st.weight[c] = this->Weight[c].data() + (this->WeightPerPoint ? base : 0);
               }
               st.albedo = this->Albedo.data() + base;
               st.anisotropy = this->Mode == ScatterVarying ? this->Anisotropy.data() + base : nullptr;
@@ -563,6 +569,7 @@ private:
   const std::vector<float> Extinction, Albedo, Anisotropy;
   const std::vector<float>& PhaseTable;
   std::vector<float> Alpha[3], Weight[3];
+  bool WeightPerPoint = true; // Weight[c] per point (thick step), else one row of a constant
   std::int64_t Upstream[RTE_NUM_DIRS];
   float UniformKappa[5];
   int Mode;
