@@ -244,7 +244,12 @@ def main():
                "(`docs/benchmarks/h100-halo.json`, `docs/halo_benchmark.json`, "
                "`docs/benchmarks/h100-bench.json`); the numbers are in `docs/scaling_model.json`. "
                "No machine with several GPUs has been lent to this project, so the many-GPU figures "
-               "are predictions, checked only against what one H100 and the 2-core VM measured.\n")
+               "are predictions, checked only against what one H100 and the 2-core VM measured. "
+               "The H100 inputs were measured on 2026-12-13/15 with the midpoint in-scatter rule; "
+               "the default since 2026-12-18 is the thick-step rule, whose sweep the CPU backend "
+               "runs 1.28x slower (21.3 against 16.6 ms at 128x128x64, BENCHMARKS.md) and whose "
+               "iteration counts are lower (171 against 247 at K = 1 on the VM's cloud); the H100 "
+               "figures were not rerun (no GPU machine since).\n")
     doc.append("## The model\n")
     doc.append("One iteration on one rank, with K = HaloExchangePeriod:\n\n"
                "    t_it = t_sweep + (t_exchange + t_allreduce) / K\n"
