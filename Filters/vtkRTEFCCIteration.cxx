@@ -49,7 +49,7 @@ struct vtkRTEFCCIteration::Cache
   int iterations = 0;
   rte::StopReason reason = rte::StopReason::IterationLimit;
   double tolerance = 0.0;
-  int period = 1, quadrature = 0, acceleration = 2;
+  int period = 1, quadrature = 0, acceleration = 2, stoppingTest = 1;
   std::vector<rte::ConvergenceRecord> history; // world units
   double seconds = 0.0;
 };
@@ -169,6 +169,9 @@ struct vtkRTEFCCIteration::Run
     else if (F->InScatterQuadrature < 0 || F->InScatterQuadrature > 2)
       m = "InScatterQuadrature is " + std::to_string(F->InScatterQuadrature) +
         ": it must be 0 (Midpoint), 1 (Upstream) or 2 (Thick step)";
+    else if (F->StoppingTest < 0 || F->StoppingTest > 1)
+      m = "StoppingTest is " + std::to_string(F->StoppingTest) +
+        ": it must be 0 (Global) or 1 (Decades)";
     else if (F->Acceleration < 0 || F->Acceleration > 2)
       m = "Acceleration is " + std::to_string(F->Acceleration) +
         ": it must be 0 (Off), 1 (Diffusion synthetic) or 2 (Auto)";
@@ -217,6 +220,7 @@ struct vtkRTEFCCIteration::Run
     this->Options.timeLimit = F->TimeLimit;
     this->Options.quadrature = static_cast<rte::InScatterQuadrature>(F->InScatterQuadrature);
     this->Options.acceleration = static_cast<rte::IterationAcceleration>(F->Acceleration);
+    this->Options.stoppingTest = static_cast<rte::StoppingTest>(F->StoppingTest);
     this->Comm.reset(new rtevtk::ControllerCommunicator(this->Slab.parallel, this->Slab.layout));
     vtkFieldData* inFd = this->Input->GetFieldData();
     vtkDataArray* iterateFlag = inFd ? inFd->GetArray("EffectsIterate") : nullptr;
@@ -245,7 +249,7 @@ struct vtkRTEFCCIteration::Run
     {
       const bool sameOptions = P.tolerance == this->Tolerance &&
         P.period == F->HaloExchangePeriod && P.quadrature == F->InScatterQuadrature &&
-        P.acceleration == F->Acceleration;
+        P.acceleration == F->Acceleration && P.stoppingTest == F->StoppingTest;
       if (this->InputTime == P.inputTime && sameOptions && this->MaxIterations >= P.iterations)
       {
         // a run stopped by its iteration or time limit goes on; a converged one is the answer
@@ -342,6 +346,7 @@ struct vtkRTEFCCIteration::Run
     P.period = F->HaloExchangePeriod;
     P.quadrature = F->InScatterQuadrature;
     P.acceleration = F->Acceleration;
+    P.stoppingTest = F->StoppingTest;
     P.history = this->History;
     P.seconds = this->Report.seconds;
   }
@@ -425,6 +430,8 @@ struct vtkRTEFCCIteration::Run
       report.iterations > 0 ? report.seconds / report.iterations : 0.0);
     rtevtk::SetFieldValue(fd, "NumberOfRanks", this->Slab.parallel.size);
     rtevtk::SetFieldValue(fd, "HaloExchangePeriod", F->HaloExchangePeriod);
+    rtevtk::SetFieldString(fd, "StoppingTest", rte::StoppingTestName(report.stoppingTest));
+    rtevtk::SetFieldValue(fd, "DecadeResidual", report.decadeResidual);
     rtevtk::SetFieldString(fd, "Acceleration", rte::IterationAccelerationName(report.acceleration));
     rtevtk::SetFieldString(fd, "AccelerationNote", report.accelerationNote);
     rtevtk::SetFieldValue(fd, "AccelerationSolves", report.accelerationSolves);
@@ -495,7 +502,8 @@ struct vtkRTEFCCIteration::Run
   {
     vtkNew<vtkIntArray> it;
     it->SetName("Iteration");
-    vtkNew<vtkDoubleArray> res, change, secs, power, iterError;
+    vtkNew<vtkDoubleArray> res, change, secs, power, iterError, decade;
+    decade->SetName("DecadeResidual");
     vtkNew<vtkIntArray> accelerated;
     accelerated->SetName("Accelerated");
     iterError->SetName("IterationErrorEstimate");
@@ -512,9 +520,10 @@ struct vtkRTEFCCIteration::Run
       power->InsertNextValue(r.mediaFluenceSum);
       iterError->InsertNextValue(r.iterationError);
       accelerated->InsertNextValue(r.accelerated ? 1 : 0);
+      decade->InsertNextValue(r.decadeResidual);
     }
     for (vtkAbstractArray* a : std::initializer_list<vtkAbstractArray*>{ it, res, change, secs,
-           power, iterError, accelerated })
+           power, iterError, accelerated, decade })
       this->Table->AddColumn(a);
   }
 };
@@ -568,6 +577,7 @@ void vtkRTEFCCIteration::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "TimeLimit: " << this->TimeLimit << "\n";
   os << indent << "HaloExchangePeriod: " << this->HaloExchangePeriod << "\n";
   os << indent << "InScatterQuadrature: " << this->InScatterQuadrature << "\n";
+  os << indent << "StoppingTest: " << this->StoppingTest << "\n";
   os << indent << "Acceleration: " << this->Acceleration << "\n";
   os << indent << "Backend: " << this->Backend << "\n";
   os << indent << "StartFrom: " << this->StartFrom << "\n";

@@ -59,6 +59,14 @@ public:
   vtkSetMacro(InScatterQuadrature, int);
   vtkGetMacro(InScatterQuadrature, int);
 
+  /// When the iteration stops (rte::StoppingTest): 0 Global, the relative L1 residual of the
+  /// whole grid at most Tolerance; 1 Decades (default), also the mean radiance's change per
+  /// sweep relative to its size in each of the 6 decades of magnitude below the brightest, so
+  /// that the dim far field is converged as well (docs/Accuracy.md, "The stopping test and the
+  /// far field"). The field data StoppingTest and DecadeResidual say what was applied.
+  vtkSetMacro(StoppingTest, int);
+  vtkGetMacro(StoppingTest, int);
+
   // Diffusion synthetic acceleration (rte/Acceleration.h): 0 Off, 1 Diffusion synthetic,
   // 2 Auto (default: on for a backend on the host's CPU when at least 1% of the medium is thick
   // and scattering enough to gain). The field data Acceleration / AccelerationNote say which ran.
@@ -115,6 +123,7 @@ protected:
   int HaloExchangePeriod = 1;
   double TimeLimit = 0.0;
   int InScatterQuadrature = 2;
+  int StoppingTest = 1;
   int Acceleration = 2;
   int Backend = 0;
   int StartFrom = 0;

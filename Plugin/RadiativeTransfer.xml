@@ -343,6 +343,13 @@
         </EnumerationDomain>
         <Documentation>How the in-scattering along a lattice step is evaluated, from M = w I + (1 - w) L (I the incoming radiance, L the point's own). Thick step (default): w depends on the step's optical depth tau, 1/2 - tau/6 for thin steps (the midpoint rule) down to 2/tau^2 for thick ones, so that the update's diffusion limit does not depend on tau; the isotropic part of the point's coupling to itself is solved at each point. At 7 mean free paths per step the midpoint rule decays at 0.3x the exact rate; the thick-step rule at 0.88-0.98x (docs/Accuracy.md, "Optically thick steps"). Midpoint: w = 1/2 (second order in thin steps). Upstream: w = 1, the paper's eq. 10 (first order). The bootstrap (RTE Initial Approximation) assumes the default.</Documentation>
       </IntVectorProperty>
+      <IntVectorProperty name="StoppingTest" command="SetStoppingTest" number_of_elements="1" default_values="1" panel_visibility="advanced">
+        <EnumerationDomain name="enum">
+          <Entry value="0" text="Global" />
+          <Entry value="1" text="Decades" />
+        </EnumerationDomain>
+        <Documentation>When the iteration stops. Decades (default): once the relative L1 residual of the whole grid is at most Tolerance, also the mean radiance's change per sweep, relative to its size, in each of the 6 decades of magnitude below the brightest: the dim far field converges too. On the 11 Monte Carlo scenes two different starting guesses then agree to 1e-5 on average in every decade (Global: up to 1.5 % in the sixth decade, 4.9 % at worst), for 1.0-1.9x the iterations (docs/Accuracy.md, "The stopping test and the far field"). Global: the grid's residual alone, which the bright region around a light dominates. The field data StoppingTest and DecadeResidual, and the convergence table's DecadeResidual column (-1 where it was not measured), say what was applied.</Documentation>
+      </IntVectorProperty>
       <IntVectorProperty name="Acceleration" command="SetAcceleration" number_of_elements="1" default_values="2" panel_visibility="advanced">
         <EnumerationDomain name="enum">
           <Entry value="0" text="Off" />

@@ -6,6 +6,7 @@ of fluence below the peak (voxels >= 3 from the light), the mean and the largest
 difference between the two converged answers: what the stopping test leaves unconverged there.
 Not a test. Usage (writes its table to stdout and, with --json, the numbers):
   /usr/bin/python3 Examples/analysis/stopping_test.py --solver build/Kernels/bench/rte_solve [--json F]
+      [--solver-args="--stopping decades"]   (more rte_solve arguments, for both runs)
 """
 import argparse
 import json
@@ -25,6 +26,7 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--solver", required=True)
 ap.add_argument("--scenes", nargs="*", default=sorted(mcx_scenes.SCENES))
 ap.add_argument("--json")
+ap.add_argument("--solver-args", default="", help="more rte_solve arguments, for both runs")
 a = ap.parse_args()
 work = tempfile.mkdtemp(prefix="rte_stop_")
 n = mcx_scenes.N
@@ -34,7 +36,7 @@ print("| scene | iterations (diffusion guess / analytic guess) | " +
 print("|---|---|" + "---|" * 6)
 for name in a.scenes:
     phis, its = [], []
-    for extra in ([], ["--guess", "analytic"]):
+    for extra in (a.solver_args.split(), a.solver_args.split() + ["--guess", "analytic"]):
         r = c.run_scene(name, a.solver, "CPU", work, extra)
         its.append(r["iterations"])
         phis.append(np.fromfile(os.path.join(work, name + ".out.f32"), "<f4").astype(float)[: n ** 3]
@@ -58,4 +60,4 @@ for name in a.scenes:
     print("| %s | %d / %d | %s |" % (name, its[0], its[1], " | ".join(cells)), flush=True)
 if a.json:
     with open(a.json, "w") as f:
-        json.dump({"solver_args": "default (tolerance 1e-5)", "scenes": out}, f, indent=1)
+        json.dump({"solver_args": a.solver_args or "default (tolerance 1e-5)", "scenes": out}, f, indent=1)

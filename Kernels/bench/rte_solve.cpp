@@ -6,7 +6,9 @@
 //             [--out fluence.f32] [--json result.json]
 //             [--guess analytic|diffusion] [--bootstrap] [--refine F]
 //             [--optical-depth auto|exact|propagated] [--march-step S] [--transport-correction auto|off|on]
-//             [--near-light N] [--quadrature midpoint|upstream|thick]
+//             [--near-light N] [--quadrature midpoint|upstream|thick] [--stopping global|decades]
+// --stopping picks the stopping test (rte::StoppingTest, FCCIteration's StoppingTest): decades
+// (the default, as the filter's: also per decade of magnitude) or global (the grid's residual).
 // --quadrature picks the in-scatter rule of the update (rte::InScatterQuadrature, FCCIteration's
 // InScatterQuadrature): thick (ThickStep, the default), midpoint, upstream (the paper's).
 // --near-light N scatters the first collisions of the cells within N + 1/2 grid steps of the light
@@ -60,6 +62,7 @@ int main(int argc, char** argv)
   int iterations = 2000;
   bool bootstrap = false;
   rte::InScatterQuadrature quadrature = rte::InScatterQuadrature::ThickStep;
+  rte::StoppingTest stoppingTest = rte::StoppingTest::Decades; // as FCCIteration's StoppingTest
   rte::TransportCorrection transportCorrection = rte::TransportCorrection::Auto;
   int refine = 1, slabs = 1, haloPeriod = 1;
   rte::MediaGuess guess = rte::MediaGuess::Diffusion;
@@ -134,6 +137,17 @@ int main(int argc, char** argv)
       }
       quadrature = qname == "midpoint" ? rte::InScatterQuadrature::Midpoint
         : (qname == "upstream" ? rte::InScatterQuadrature::Upstream : rte::InScatterQuadrature::ThickStep);
+    }
+    else if (a == "--stopping")
+    {
+      need(1);
+      const std::string sname = argv[++i];
+      if (sname != "global" && sname != "decades")
+      {
+        std::fprintf(stderr, "--stopping is '%s': it must be global or decades\n", sname.c_str());
+        return 2;
+      }
+      stoppingTest = sname == "decades" ? rte::StoppingTest::Decades : rte::StoppingTest::Global;
     }
     else if (a == "--near-light")
       need(1), nearLight = std::atoi(argv[++i]);
@@ -229,6 +243,7 @@ int main(int argc, char** argv)
   po.iteration.tolerance = tolerance;
   po.iteration.acceleration = acceleration;
   po.iteration.quadrature = quadrature;
+  po.iteration.stoppingTest = stoppingTest;
   po.initial.bootstrap = bootstrap;
   po.initial.bootstrapQuadrature = quadrature;
   po.initial.guess = guess;
@@ -318,7 +333,9 @@ int main(int argc, char** argv)
     std::ofstream j(json);
     j << "{\"backend\": \"" << description << "\", \"iterations\": " << report.iterations
       << ", \"transport_correction\": " << (corrected ? "true" : "false")
-      << ", \"stop\": \"" << rte::StopReasonName(report.reason) << "\", \"residual\": "
+      << ", \"stop\": \"" << rte::StopReasonName(report.reason) << "\", \"stopping_test\": \""
+      << rte::StoppingTestName(report.stoppingTest) << "\", \"decade_residual\": " << report.decadeResidual
+      << ", \"residual\": "
       << report.residual << ", \"initial_seconds\": " << r.initialSeconds
       << ", \"iteration_seconds\": " << report.seconds << ", \"seconds\": " << seconds
       << ", \"acceleration\": \"" << rte::IterationAccelerationName(report.acceleration)

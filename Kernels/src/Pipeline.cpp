@@ -36,6 +36,7 @@ PipelineOptions FilterDefaultOptions()
 {
   PipelineOptions options;
   options.initial.nearLightCells = 0;
+  options.iteration.stoppingTest = StoppingTest::Decades;
   return options;
 }
 

@@ -201,6 +201,51 @@ const char* StopReasonName(StopReason reason)
   return "Unknown";
 }
 
+const char* StoppingTestName(StoppingTest test)
+{
+  switch (test)
+  {
+    case StoppingTest::Global: return "Global";
+    case StoppingTest::Decades: return "Decades";
+  }
+  return "Unknown";
+}
+
+void AccumulateDecades(const float* before, const float* after, std::size_t begin,
+                       std::size_t end, DecadeSums& sums)
+{
+  for (std::size_t p = begin; p < end; ++p)
+  {
+    const double v = after[p];
+    if (!(v > 0.0) || !std::isfinite(v))
+    {
+      continue;
+    }
+    int bin = static_cast<int>(std::floor(std::log10(v))) - DecadeSums::kLowestExponent;
+    bin = std::min(std::max(bin, 0), DecadeSums::kBins - 1);
+    sums.change[bin] += std::fabs(v - static_cast<double>(before[p]));
+    sums.magnitude[bin] += v;
+  }
+}
+
+double DecadeResidual(const DecadeSums& sums, int decades, int sweeps)
+{
+  int top = DecadeSums::kBins - 1;
+  while (top >= 0 && !(sums.magnitude[top] > 0.0))
+  {
+    --top;
+  }
+  double worst = 0.0;
+  for (int b = top; b >= 0 && b > top - decades; --b)
+  {
+    if (sums.magnitude[b] > 0.0)
+    {
+      worst = std::max(worst, sums.change[b] / sums.magnitude[b] / std::max(1, sweeps));
+    }
+  }
+  return worst;
+}
+
 std::vector<float> BuildMarchField(const Problem& problem)
 {
   std::vector<float> out;
@@ -722,6 +767,12 @@ private:
       return Status::Error(ErrorCode::InvalidProperty,
         "ResidualInterval is " + std::to_string(o.residualInterval) + ": it must be >= 1");
     }
+    if (o.stoppingTest != StoppingTest::Global && o.stoppingTest != StoppingTest::Decades)
+    {
+      return Status::Error(ErrorCode::InvalidProperty,
+        "StoppingTest is " + std::to_string(static_cast<int>(o.stoppingTest)) +
+          ": it must be 0 (Global) or 1 (Decades)");
+    }
     const MemoryEstimate need = EstimateMemory(
       this->P.StoredPoints(), this->P.grid.PointCount(), static_cast<int>(this->P.lights.size()));
     return CheckMemory(this->B, "FCCIteration", need.iteration);
@@ -1063,6 +1114,7 @@ private:
   {
     IterationReport& report = this->Report;
     const IterationOptions& options = this->O;
+    report.stoppingTest = options.stoppingTest;
     for (int it = 1; it <= options.maxIterations; ++it)
     {
       ConvergenceRecord rec;
@@ -1167,8 +1219,23 @@ private:
       }
       if (options.tolerance > 0.0 && rec.residual <= options.tolerance)
       {
-        report.reason = StopReason::Converged;
-        break;
+        bool converged = true;
+        if (options.stoppingTest == StoppingTest::Decades)
+        {
+          // collective: every rank sees the same global residual, so all get here together
+          const Status sd = this->CheckDecades(it, report.history.back(), converged);
+          if (!sd)
+          {
+            report.reason = StopReason::Failed;
+            report.seconds = Since(this->T0);
+            return this->Stop(sd);
+          }
+        }
+        if (converged)
+        {
+          report.reason = StopReason::Converged;
+          break;
+        }
       }
       if (sums[4] > 0.0)
       {
@@ -1183,6 +1250,69 @@ private:
   {
     this->Stopped = true;
     return st;
+  }
+
+  // StoppingTest Decades, once the global test has passed: the per-decade residual between the
+  // mean radiance now and the snapshot taken at the previous check (the first check only takes
+  // the snapshot). The first measurement comes one sweep after the snapshot (cheap when the far
+  // field is already converged); after a failed one, every max(ResidualInterval, 5) sweeps.
+  Status CheckDecades(int it, ConvergenceRecord& rec, bool& converged)
+  {
+    converged = false;
+    IterationReport& report = this->Report;
+    report.stoppingTest = StoppingTest::Decades;
+    if (!this->DecadeSnapshot.empty() && it - this->DecadeSnapshotIteration < this->DecadeGap)
+    {
+      return Status::Success(); // too soon after the snapshot: keep sweeping
+    }
+    std::vector<float> now;
+    Status st = this->Session->MeanRadiance(now);
+    const std::size_t layer = static_cast<std::size_t>(this->Lat.nx) * this->Lat.ny;
+    const std::size_t begin = static_cast<std::size_t>(this->Lat.kBegin) * layer;
+    const std::size_t end = static_cast<std::size_t>(this->Lat.kEnd) * layer;
+    if (st && now.size() < end)
+    {
+      st = Status::Error(ErrorCode::BackendError, "MeanRadiance returned " +
+        std::to_string(now.size()) + " values for " + std::to_string(end) + " stored points");
+    }
+    const bool measure = !this->DecadeSnapshot.empty();
+    DecadeSums sums;
+    if (st && measure)
+    {
+      AccumulateDecades(this->DecadeSnapshot.data(), now.data(), begin, end, sums);
+    }
+    // one reduction: the bins and the failure flag
+    std::vector<double> buffer(2 * DecadeSums::kBins + 1, 0.0);
+    std::copy(sums.change, sums.change + DecadeSums::kBins, buffer.begin());
+    std::copy(sums.magnitude, sums.magnitude + DecadeSums::kBins, buffer.begin() + DecadeSums::kBins);
+    buffer.back() = st ? 0.0 : 1.0;
+    if (this->Distributed)
+    {
+      const Clock::time_point tc = Clock::now();
+      if (!this->Comm->AllReduceSum(buffer.data(), static_cast<int>(buffer.size())))
+        return Status::Error(ErrorCode::CommunicationError, "the per-decade residual reduction failed");
+      report.communicationSeconds += Since(tc);
+    }
+    if (buffer.back() > 0.0)
+    {
+      return st ? Status::Error(ErrorCode::CommunicationError,
+                    "the per-decade residual failed on another rank at iteration " + std::to_string(it))
+                : st;
+    }
+    if (measure)
+    {
+      std::copy(buffer.begin(), buffer.begin() + DecadeSums::kBins, sums.change);
+      std::copy(buffer.begin() + DecadeSums::kBins, buffer.end() - 1, sums.magnitude);
+      const double r = DecadeResidual(sums, kStoppingDecades, it - this->DecadeSnapshotIteration);
+      rec.decadeResidual = r;
+      report.decadeResidual = r;
+      ++report.decadeChecks;
+      converged = r <= this->O.tolerance;
+      this->DecadeGap = std::max(this->O.residualInterval, 5);
+    }
+    this->DecadeSnapshot.swap(now);
+    this->DecadeSnapshotIteration = it;
+    return Status::Success();
   }
 
   Backend& B;
@@ -1206,6 +1336,11 @@ private:
   std::vector<float> MeanBefore, MeanAfter, CorrectionStored, CorrectionGlobal;
   std::vector<double> MeanChange;
   double LastRho = -1.0; // the contraction rate seen at the previous residual
+  // StoppingTest Decades: the mean radiance at the last check, its iteration, and the sweeps
+  // to wait before the next measurement
+  std::vector<float> DecadeSnapshot;
+  int DecadeSnapshotIteration = 0;
+  int DecadeGap = 1;
   // halo buffers
   std::vector<float> ToLower, ToUpper, FromLower, FromUpper;
 };

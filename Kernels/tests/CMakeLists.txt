@@ -76,3 +76,8 @@ add_executable(rte_test_transport_correction test_transport_correction.cpp)
 target_link_libraries(rte_test_transport_correction PRIVATE rteKernels)
 add_test(NAME Kernels.TransportCorrection COMMAND rte_test_transport_correction)
 set_tests_properties(Kernels.TransportCorrection PROPERTIES LABELS "kernels")
+
+add_executable(rte_test_stopping test_stopping.cpp)
+target_link_libraries(rte_test_stopping PRIVATE rteKernels)
+add_test(NAME Kernels.Stopping COMMAND rte_test_stopping)
+set_tests_properties(Kernels.Stopping PROPERTIES LABELS "kernels")

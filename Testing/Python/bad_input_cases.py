@@ -126,6 +126,10 @@ out.SetSpacing(1.0, -1.0, 1.0)
      lambda ns: ns["RTEFCCIteration"](Input=_init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"]),
                                       InScatterQuadrature=3),
      ["InScatterQuadrature is 3", "2 (Thick step)"]),
+    ("properties", "StoppingTest 2",
+     lambda ns: ns["RTEFCCIteration"](Input=_init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"]),
+                                      StoppingTest=2),
+     ["StoppingTest is 2", "1 (Decades)"]),
     ("properties", "ViewDirection 0 0 0",
      lambda ns: ns["RTEVolumeRender"](Input=ns["RTEFCCIteration"](
          Input=_init(ns, _scene(ns), ExtinctionArray=["POINTS", "Extinction"]), NumberOfIterations=2),

@@ -23,13 +23,14 @@ struct PipelineResult
 };
 
 // Validate, convert, run InitialApproximation then FCCIteration. The options' own defaults are
-// the core's (near-light scattering off, no transport correction: what the core's tests pin
-// down); FilterDefaultOptions / PrepareFilterScene give what the filters do by default.
+// the core's (near-light scattering off, no transport correction, the global stopping test:
+// what the core's tests pin down); FilterDefaultOptions / PrepareFilterScene give what the filters do by default.
 Status RunPipeline(Backend& backend, const Scene& scene, const PipelineOptions& options,
                    PipelineResult& result);
 
 // The options RTEInitialApproximation and RTEFCCIteration default to, where they differ from the
-// structs' own: near-light scattering on (nearLightCells 0). The benchmarks and studies that are
+// structs' own: near-light scattering on (nearLightCells 0) and the per-decade stopping test
+// (StoppingTest::Decades). The benchmarks and studies that are
 // meant to reproduce the filters' numbers without ParaView start from these.
 PipelineOptions FilterDefaultOptions();
 

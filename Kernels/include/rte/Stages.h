@@ -87,6 +87,39 @@ void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opt
                            RadianceField& source, std::vector<double>* scattered = nullptr);
 
 // ----------------------------------------------------------------- FCCIteration
+// When FCCIteration stops (IterationOptions::stoppingTest; FCCIteration's StoppingTest).
+enum class StoppingTest
+{
+  // the relative L1 residual of the whole grid (||L_k - L_(k-1)||_1 / ||L_k||_1) <= tolerance:
+  // dominated by the bright region around the light
+  Global = 0,
+  // also per decade of the media term: once the global test passes, the mean radiance's change
+  // per sweep relative to its size must be <= tolerance in each of the kStoppingDecades decades
+  // of magnitude below the brightest (DecadeResidual), so that the dim far field is converged
+  // too (issue 13: the far shells were 15 % apart between two starting guesses)
+  Decades = 1
+};
+const char* StoppingTestName(StoppingTest test);
+constexpr int kStoppingDecades = 6;
+
+// Sums per power-of-ten bin of the per-point mean radiance (bin floor(log10 value), values
+// 1e-45 .. 1e38): the change between two snapshots and the size, over owned points. Summed
+// over ranks as plain numbers, so the decades need no maximum reduction.
+struct DecadeSums
+{
+  static constexpr int kBins = 84;
+  static constexpr int kLowestExponent = -45;
+  double change[kBins] = {};
+  double magnitude[kBins] = {};
+};
+// Add |after - before| and |after| of points [begin, end) to their bins (points with after <= 0
+// or not finite are skipped).
+void AccumulateDecades(const float* before, const float* after, std::size_t begin,
+                       std::size_t end, DecadeSums& sums);
+// The largest change / magnitude / sweeps over the `decades` bins from the highest non-empty
+// one down (empty bins skipped); 0 when every bin is empty.
+double DecadeResidual(const DecadeSums& sums, int decades, int sweeps);
+
 struct IterationOptions
 {
   int maxIterations = 200;      // NumberOfIterations
@@ -100,6 +133,9 @@ struct IterationOptions
   // TimeLimit: stop (with the solution so far, StopReason TimeLimit) at the first residual
   // after this many seconds of iterating; 0: no limit. On slabs any rank's clock stops all.
   double timeLimit = 0.0;
+  // Global here (what the core's tests pin down); FCCIteration, rte_solve and
+  // FilterDefaultOptions (rte/Pipeline.h) default to Decades
+  StoppingTest stoppingTest = StoppingTest::Global;
 };
 
 enum class StopReason
@@ -127,6 +163,9 @@ struct ConvergenceRecord
   // that rate); -1 until rho has settled (changes by less than 1% between residuals) below 1.
   double iterationError = -1.0;
   bool accelerated = false;   // the synthetic acceleration corrected this iteration's result
+  // StoppingTest Decades: the per-decade residual (DecadeResidual) measured at this iteration,
+  // -1 where it was not measured (before the global test passed, or with the Global test)
+  double decadeResidual = -1.0;
 };
 
 struct IterationReport
@@ -144,6 +183,9 @@ struct IterationReport
   int accelerationCgIterations = 0;   // conjugate-gradient iterations over all corrections
   double accelerationSeconds = 0.0;   // set-up, solves and moment transfers (inside seconds)
   int accelerationTurnedOffAt = 0;    // the safeguard's iteration (0: it never intervened)
+  StoppingTest stoppingTest = StoppingTest::Global; // the test that was applied
+  double decadeResidual = -1.0;       // the last per-decade residual measured (-1: none)
+  int decadeChecks = 0;               // how many times it was measured
 };
 
 // Iterate starting from `radiance` (the guess, stored points); on return `radiance` holds the
