@@ -36,7 +36,8 @@ TARGETS = {"l2": 0.05, "mean_rel": 0.05, "absorbed": 0.01}
 # How the media term is computed (rte_solve arguments):
 MODES = {
     # the FCC iteration to convergence from the diffusion solve's guess (the default pipeline:
-    # near-light scattering of the light's own cell, TransportCorrection Auto)
+    # near-light scattering of the light's own cell, TransportCorrection Auto, and since
+    # 2026-12-22 the per-decade stopping test, StoppingTest Decades)
     "iterated": [],
     # the numerical diffusion solve alone (InitialApproximation's guess, no iteration)
     "diffusion": ["--iterations", "0"],
