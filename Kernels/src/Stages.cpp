@@ -214,6 +214,14 @@ const char* StoppingTestName(StoppingTest test)
 void AccumulateDecades(const float* before, const float* after, std::size_t begin,
                        std::size_t end, DecadeSums& sums)
 {
+  // floor(log10 v) without a logarithm per point (this runs over the grid at every check): the
+  // binary exponent gives it to within one, a table of powers of ten settles it
+  static const std::array<double, DecadeSums::kBins + 1> powers = [] {
+    std::array<double, DecadeSums::kBins + 1> t{};
+    for (int b = 0; b <= DecadeSums::kBins; ++b)
+      t[b] = std::pow(10.0, b + DecadeSums::kLowestExponent);
+    return t;
+  }();
   for (std::size_t p = begin; p < end; ++p)
   {
     const double v = after[p];
@@ -221,8 +229,14 @@ void AccumulateDecades(const float* before, const float* after, std::size_t begi
     {
       continue;
     }
-    int bin = static_cast<int>(std::floor(std::log10(v))) - DecadeSums::kLowestExponent;
+    int e = 0;
+    std::frexp(v, &e); // v in [2^(e-1), 2^e)
+    int bin = static_cast<int>(std::floor((e - 1) * 0.30102999566398120)) - DecadeSums::kLowestExponent;
     bin = std::min(std::max(bin, 0), DecadeSums::kBins - 1);
+    if (bin + 1 < DecadeSums::kBins && v >= powers[bin + 1])
+      ++bin;
+    else if (bin > 0 && v < powers[bin])
+      --bin;
     sums.change[bin] += std::fabs(v - static_cast<double>(before[p]));
     sums.magnitude[bin] += v;
   }
