@@ -32,7 +32,8 @@ ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
 
 HALO_DIRECTIONS = 12       # the exchange sends a boundary layer's 12 directions (Stages.cpp)
 BYTES_PER_VALUE = 4
-ITERATION_BYTES_PER_POINT = 168   # FCCIteration's memory per stored point (docs/Memory.md)
+ITERATION_BYTES_PER_POINT = 168   # FCCIteration's memory per stored point on a GPU (docs/Memory.md
+                                  # counts 180 with the CPU backend's cached in-scatter weights)
 MARCH_BYTES_PER_WHOLE_POINT = 8   # InitialApproximation's ray-march field, whole grid, every rank
 CARD_BYTES = 80e9
 KS = [1, 2, 4, 8, 16, 32, 64]

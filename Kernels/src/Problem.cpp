@@ -400,6 +400,7 @@ MemoryEstimate EstimateMemory(std::size_t storedPoints, std::size_t globalPoints
                                             2 * RTE_NUM_DIRS * f /*Q, guess*/) +
     globalPoints * 2 * f /*march field*/;
   e.iteration = storedPoints * (medium + 3 * f /*opacities (CPU cache)*/ +
+                                3 * f /*thick-step in-scatter weights (CPU cache)*/ +
                                 3 * RTE_NUM_DIRS * f /*two buffers and Q*/);
   e.render = storedPoints * (medium + numLights * f + f /*media towards eye*/);
   return e;
