@@ -20,6 +20,9 @@ Mitsuba's trilinear grid volume interpolate the same point values):
     from outside a face: no medium boundary inside the grid, so both renderers see exactly the
     same medium and the comparison isolates the light transport;
   * cloud: RTE Scene's Cloud at 64 x 64 x 32 (albedo 0.97, g 0.6), its suggested light.
+  * sphere_inside: a thin sphere (radius 10, sigma_t 0.2 per voxel: a mean free path of 5 voxels,
+    4 across; albedo 0.9, g 0) with the light inside it, off the lattice: the regime where the
+    12 lattice directions show ray effects around a point light (issue 13).
 
 Camera: a pinhole at `eye` looking at `target` with `up`, vertical view angle `fov` degrees,
 W x H pixels. This project's image has row 0 at the bottom (VTK), Mitsuba's at the top: the
@@ -29,7 +32,7 @@ import numpy as np
 
 W, H = 96, 72
 
-SCENES = ("sphere_g0", "sphere_g06", "cube_g0", "cloud")
+SCENES = ("sphere_g0", "sphere_g06", "cube_g0", "cloud", "sphere_inside")
 
 
 def sphere(g):
@@ -58,6 +61,12 @@ def scene(name, cloud=None):
         s = sphere(0.0)
         s["sigma_t"][:] = 0.5
         s["light"] = np.array([-6.0, 3.0, 27.0])
+        return s
+    if name == "sphere_inside":
+        s = sphere(0.0)
+        s["sigma_t"][s["sigma_t"] > 0] = 0.2
+        s["light"] = np.array([12.3, 14.1, 17.6])
+        s["power"] = 300.0
         return s
     if name == "cloud":
         if cloud is None:
