@@ -37,4 +37,22 @@ inline std::unique_ptr<rte::Backend> RequireBackend(const std::string& name, int
   }
   return backend;
 }
+
+// --quadrature NAME of the command-line tools: thick, midpoint or upstream. False (and a message
+// on stderr naming the value) for anything else.
+inline bool ParseQuadrature(const std::string& name, rte::InScatterQuadrature& quadrature)
+{
+  if (name == "thick")
+    quadrature = rte::InScatterQuadrature::ThickStep;
+  else if (name == "midpoint")
+    quadrature = rte::InScatterQuadrature::Midpoint;
+  else if (name == "upstream")
+    quadrature = rte::InScatterQuadrature::Upstream;
+  else
+  {
+    std::fprintf(stderr, "--quadrature is '%s': it must be thick, midpoint or upstream\n", name.c_str());
+    return false;
+  }
+  return true;
+}
 } // namespace rtebench

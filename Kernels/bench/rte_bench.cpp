@@ -12,6 +12,7 @@
 // Bytes moved per iteration are counted as the minimum traffic of one Jacobi sweep: every
 // radiance value read once and written once, the source read once and the medium read once
 // (see docs/Memory.md); effective bandwidth = bytes / time.
+#include "BenchCommon.h"
 #include "rte/Backend.h"
 #include "rte/Pipeline.h"
 #include "rte/Scenes.h"
@@ -94,15 +95,8 @@ int main(int argc, char** argv)
     else if (a == "--quadrature")
     {
       quadratureName = next();
-      if (quadratureName != "midpoint" && quadratureName != "upstream" && quadratureName != "thick")
-      {
-        std::fprintf(stderr, "--quadrature is '%s': it must be thick, midpoint or upstream\n",
-                     quadratureName.c_str());
+      if (!rtebench::ParseQuadrature(quadratureName, quadrature))
         return 2;
-      }
-      quadrature = quadratureName == "midpoint" ? rte::InScatterQuadrature::Midpoint
-        : quadratureName == "upstream"          ? rte::InScatterQuadrature::Upstream
-                                                : rte::InScatterQuadrature::ThickStep;
     }
     else
     {

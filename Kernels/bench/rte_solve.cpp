@@ -129,14 +129,8 @@ int main(int argc, char** argv)
     else if (a == "--quadrature")
     {
       need(1);
-      const std::string qname = argv[++i];
-      if (qname != "midpoint" && qname != "upstream" && qname != "thick")
-      {
-        std::fprintf(stderr, "--quadrature is '%s': it must be midpoint, upstream or thick\n", qname.c_str());
+      if (!rtebench::ParseQuadrature(argv[++i], quadrature))
         return 2;
-      }
-      quadrature = qname == "midpoint" ? rte::InScatterQuadrature::Midpoint
-        : (qname == "upstream" ? rte::InScatterQuadrature::Upstream : rte::InScatterQuadrature::ThickStep);
     }
     else if (a == "--stopping")
     {

@@ -1274,7 +1274,6 @@ private:
   {
     converged = false;
     IterationReport& report = this->Report;
-    report.stoppingTest = StoppingTest::Decades;
     if (!this->DecadeSnapshot.empty() && it - this->DecadeSnapshotIteration < this->DecadeGap)
     {
       return Status::Success(); // too soon after the snapshot: keep sweeping
