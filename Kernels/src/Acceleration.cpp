@@ -364,6 +364,153 @@ struct SyntheticAcceleration::Impl
   int CoarseSweeps = 1;
   std::unique_ptr<SyntheticOperator> DeviceOp; // DeviceOperator's flat copy, built on demand
 
+  // per point: the lattice's diffusion coefficient D and absorption sigma, and whether the
+  // correction applies there (IsActive, with the counts Active, Slow and MediumPoints)
+  void ClassifyPoints(const Problem& problem, InScatterQuadrature quadrature,
+                      std::vector<double>& D, std::vector<double>& sigma)
+  {
+    const RteLattice& lat = problem.lattice;
+    const std::size_t n = this->Points;
+    const int rule = InScatterRule(quadrature);
+    float stepLength[3];
+    rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
+    D.assign(n, 0.0);
+    sigma.assign(n, 0.0);
+    this->IsActive.assign(n, 0);
+    for (std::size_t p = 0; p < n; ++p)
+    {
+      const float st = problem.extinction[p];
+      if (st > 0.0f)
+        ++this->MediumPoints;
+      float alpha3[3];
+      rtePlaneOpacities(st, stepLength, alpha3);
+      const double alpha = (alpha3[0] + alpha3[1] + alpha3[2]) / 3.0;
+      const double albedo = problem.albedo[p];
+      const double g = problem.isotropic ? 0.0
+        : (problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p]);
+      if (!(alpha * albedo * (1.0 - g) >= kSyntheticMinScatteringOpacity))
+        continue;
+      // the stable range of anisotropy (Acceleration.h: backward scattering never, forward
+      // scattering not in conservative media)
+      if (g < -kSyntheticMaxAnisotropy ||
+        (g > kSyntheticMaxAnisotropy && !(alpha * (1.0 - albedo) >= kSyntheticMinAbsorptionForward)))
+        continue;
+      float weight3[3];
+      rteInScatterWeights(rule, alpha3, weight3);
+      const double weight = (weight3[0] + weight3[1] + weight3[2]) / 3.0;
+      D[p] = LatticeDiffusionCoefficient(alpha, albedo, g, weight);
+      sigma[p] = alpha * (1.0 - albedo);
+      if (rule == RTE_INSCATTER_THICK)
+      {
+        // ThickStep's sweep solves the isotropic self-coupling at each point
+        // (rteImplicitMeanStep): on the smooth isotropic modes its change is the Jacobi sweep's
+        // divided by f = 1 - a (1 - mean w) alpha, so its operator is A / f (exact where f is
+        // locally constant, which keeps A symmetric)
+        const double f = 1.0 - albedo * (1.0 - weight) * alpha;
+        if (f > 0.0)
+        {
+          D[p] /= f;
+          sigma[p] /= f;
+        }
+      }
+      this->IsActive[p] = 1;
+      ++this->Active;
+      if (sigma[p] <= kSyntheticMaxAbsorptionOpacity)
+        ++this->Slow;
+    }
+  }
+
+  void BuildFineStencil(const RteLattice& lat, const std::vector<double>& D,
+                        const std::vector<double>& sigma)
+  {
+    // the grid level: -(1/4) sum_e D_h (c(p + s_e) - c(p)) + sigma c(p), with the harmonic mean of
+    // D on each lattice step; a neighbour outside the grid or without the correction holds c = 0
+    // (its conductance goes to the diagonal)
+    Stencil& F = this->Fine;
+    const std::size_t n = this->Points;
+    F.nx = lat.nx;
+    F.ny = lat.ny;
+    F.nz = lat.nz;
+    F.n = n;
+    for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
+    {
+      rteDirectionOffset(2 * m, &F.off[m][0], &F.off[m][1], &F.off[m][2]);
+      F.step[m] = F.off[m][0] + static_cast<std::int64_t>(F.off[m][1]) * lat.nx +
+        static_cast<std::int64_t>(F.off[m][2]) * lat.nx * lat.ny;
+    }
+    F.guard = static_cast<std::size_t>(lat.nx) * lat.ny + lat.nx + 1;
+    for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
+      F.G[m].Assign(n, F.guard);
+    F.diag.Assign(n, F.guard, 1.0f);
+    for (int k = 0; k < lat.nz; ++k)
+      for (int j = 0; j < lat.ny; ++j)
+        for (int i = 0; i < lat.nx; ++i)
+        {
+          const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+          if (!this->IsActive[p])
+            continue;
+          double diag = sigma[p];
+          for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
+            for (int side = 0; side < 2; ++side)
+            {
+              const int sg = side ? -1 : 1;
+              const int qi = i + sg * F.off[m][0], qj = j + sg * F.off[m][1], qk = k + sg * F.off[m][2];
+              double G = 0.25 * D[p];
+              if (qi >= 0 && qi < lat.nx && qj >= 0 && qj < lat.ny && qk >= 0 && qk < lat.nz)
+              {
+                const std::size_t q = side ? p - F.step[m] : p + F.step[m];
+                if (this->IsActive[q])
+                {
+                  G = 0.25 * 2.0 * D[p] * D[q] / (D[p] + D[q]);
+                  if (!side)
+                    F.G[m].v[p] = static_cast<float>(G);
+                }
+              }
+              diag += G;
+            }
+          F.diag.v[p] = static_cast<float>(diag);
+        }
+    F.x.Assign(n, F.guard);
+    F.b.Assign(n, F.guard);
+    F.r.Assign(n, F.guard);
+  }
+
+  Status BuildCoarseLevels()
+  {
+    // coarse levels down to a dense solve of at most 256 nodes (its Cholesky factor: 6e6 flops)
+    if (this->Active > 256)
+    {
+      this->Levels.push_back(CoarsenStencil(this->Fine, this->IsActive, this->FineAggregate));
+      while (this->Levels.back().n > 256)
+      {
+        Level& f = this->Levels.back();
+        const std::size_t before = f.n;
+        Level c = Coarsen(f);
+        if (c.n >= before)
+          break;
+        this->Levels.push_back(std::move(c));
+      }
+      if (this->Levels.back().n > 4096)
+      {
+        return Status::Error(ErrorCode::InvalidState,
+          "the synthetic acceleration's coarsest level has " + std::to_string(this->Levels.back().n) +
+            " nodes (at most 4096)");
+      }
+      for (Level& l : this->Levels)
+      {
+        l.x.assign(l.n, 0.0);
+        l.b.assign(l.n, 0.0);
+        l.r.assign(l.n, 0.0);
+        l.s.clear();
+        l.I.clear();
+        l.J.clear();
+        l.K.clear();
+      }
+      this->Factor(this->Levels.back());
+    }
+    return Status::Success();
+  }
+
   void Factor(const Level& c)
   {
     const std::size_t n = c.n;
@@ -523,144 +670,22 @@ Status SyntheticAcceleration::Create(const Problem& problem, InScatterQuadrature
       "the synthetic acceleration needs the whole grid (stored layers " +
         std::to_string(problem.lattice.nz) + " of " + std::to_string(problem.grid.dims[2]) + ")");
   }
-  std::unique_ptr<SyntheticAcceleration> a(new SyntheticAcceleration);
-  Impl& I = *a->P;
-  I.Pool.reset(new ThreadPool(Threads(threads)));
-  const RteLattice& lat = problem.lattice;
   const std::size_t n = problem.StoredPoints();
   if (n > static_cast<std::size_t>(INT32_MAX))
   {
     return Status::Error(ErrorCode::InvalidProperty,
       "the synthetic acceleration indexes at most 2^31 points; the grid has " + std::to_string(n));
   }
+  std::unique_ptr<SyntheticAcceleration> a(new SyntheticAcceleration);
+  Impl& I = *a->P;
+  I.Pool.reset(new ThreadPool(Threads(threads)));
   I.Points = n;
-  const int rule = InScatterRule(quadrature);
-  float stepLength[3];
-  rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
-  // per point: the lattice's diffusion coefficient and absorption, where the correction applies
-  std::vector<double> D(n, 0.0), sigma(n, 0.0);
-  I.IsActive.assign(n, 0);
-  for (std::size_t p = 0; p < n; ++p)
-  {
-    const float st = problem.extinction[p];
-    if (st > 0.0f)
-      ++I.MediumPoints;
-    float alpha3[3];
-    rtePlaneOpacities(st, stepLength, alpha3);
-    const double alpha = (alpha3[0] + alpha3[1] + alpha3[2]) / 3.0;
-    const double albedo = problem.albedo[p];
-    const double g = problem.isotropic ? 0.0
-      : (problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p]);
-    if (!(alpha * albedo * (1.0 - g) >= kSyntheticMinScatteringOpacity))
-      continue;
-    // the stable range of anisotropy (Acceleration.h: backward scattering never, forward
-    // scattering not in conservative media)
-    if (g < -kSyntheticMaxAnisotropy ||
-      (g > kSyntheticMaxAnisotropy && !(alpha * (1.0 - albedo) >= kSyntheticMinAbsorptionForward)))
-      continue;
-    float weight3[3];
-    rteInScatterWeights(rule, alpha3, weight3);
-    const double weight = (weight3[0] + weight3[1] + weight3[2]) / 3.0;
-    D[p] = LatticeDiffusionCoefficient(alpha, albedo, g, weight);
-    sigma[p] = alpha * (1.0 - albedo);
-    if (rule == RTE_INSCATTER_THICK)
-    {
-      // ThickStep's sweep solves the isotropic self-coupling at each point
-      // (rteImplicitMeanStep): on the smooth isotropic modes its change is the Jacobi sweep's
-      // divided by f = 1 - a (1 - mean w) alpha, so its operator is A / f (exact where f is
-      // locally constant, which keeps A symmetric)
-      const double f = 1.0 - albedo * (1.0 - weight) * alpha;
-      if (f > 0.0)
-      {
-        D[p] /= f;
-        sigma[p] /= f;
-      }
-    }
-    I.IsActive[p] = 1;
-    ++I.Active;
-    if (sigma[p] <= kSyntheticMaxAbsorptionOpacity)
-      ++I.Slow;
-  }
-  // the grid level: -(1/4) sum_e D_h (c(p + s_e) - c(p)) + sigma c(p), with the harmonic mean of
-  // D on each lattice step; a neighbour outside the grid or without the correction holds c = 0
-  // (its conductance goes to the diagonal)
-  Stencil& F = I.Fine;
-  F.nx = lat.nx;
-  F.ny = lat.ny;
-  F.nz = lat.nz;
-  F.n = n;
-  for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
-  {
-    rteDirectionOffset(2 * m, &F.off[m][0], &F.off[m][1], &F.off[m][2]);
-    F.step[m] = F.off[m][0] + static_cast<std::int64_t>(F.off[m][1]) * lat.nx +
-      static_cast<std::int64_t>(F.off[m][2]) * lat.nx * lat.ny;
-  }
-  F.guard = static_cast<std::size_t>(lat.nx) * lat.ny + lat.nx + 1;
-  for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
-    F.G[m].Assign(n, F.guard);
-  F.diag.Assign(n, F.guard, 1.0f);
-  for (int k = 0; k < lat.nz; ++k)
-    for (int j = 0; j < lat.ny; ++j)
-      for (int i = 0; i < lat.nx; ++i)
-      {
-        const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
-        if (!I.IsActive[p])
-          continue;
-        double diag = sigma[p];
-        for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
-          for (int side = 0; side < 2; ++side)
-          {
-            const int sg = side ? -1 : 1;
-            const int qi = i + sg * F.off[m][0], qj = j + sg * F.off[m][1], qk = k + sg * F.off[m][2];
-            double G = 0.25 * D[p];
-            if (qi >= 0 && qi < lat.nx && qj >= 0 && qj < lat.ny && qk >= 0 && qk < lat.nz)
-            {
-              const std::size_t q = side ? p - F.step[m] : p + F.step[m];
-              if (I.IsActive[q])
-              {
-                G = 0.25 * 2.0 * D[p] * D[q] / (D[p] + D[q]);
-                if (!side)
-                  F.G[m].v[p] = static_cast<float>(G);
-              }
-            }
-            diag += G;
-          }
-        F.diag.v[p] = static_cast<float>(diag);
-      }
-  F.x.Assign(n, F.guard);
-  F.b.Assign(n, F.guard);
-  F.r.Assign(n, F.guard);
-  // coarse levels down to a dense solve of at most 256 nodes (its Cholesky factor: 6e6 flops)
-  if (I.Active > 256)
-  {
-    I.Levels.push_back(CoarsenStencil(F, I.IsActive, I.FineAggregate));
-    while (I.Levels.back().n > 256)
-    {
-      Level& f = I.Levels.back();
-      const std::size_t before = f.n;
-      Level c = Coarsen(f);
-      if (c.n >= before)
-        break;
-      I.Levels.push_back(std::move(c));
-    }
-    if (I.Levels.back().n > 4096)
-    {
-      return Status::Error(ErrorCode::InvalidState,
-        "the synthetic acceleration's coarsest level has " + std::to_string(I.Levels.back().n) +
-          " nodes (at most 4096)");
-    }
-    for (Level& l : I.Levels)
-    {
-      l.x.assign(l.n, 0.0);
-      l.b.assign(l.n, 0.0);
-      l.r.assign(l.n, 0.0);
-      l.s.clear();
-      l.I.clear();
-      l.J.clear();
-      l.K.clear();
-    }
-    I.Factor(I.Levels.back());
-  }
+  std::vector<double> D, sigma;
+  I.ClassifyPoints(problem, quadrature, D, sigma);
+  I.BuildFineStencil(problem.lattice, D, sigma);
+  const Status status = I.BuildCoarseLevels();
+  if (!status)
+    return status;
   I.Setup = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   out = std::move(a);
   return Status::Success();

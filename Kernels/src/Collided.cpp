@@ -4,7 +4,6 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
-#include <functional>
 #include <thread>
 
 namespace rte
@@ -95,151 +94,203 @@ double RectangleSolidAngle(double d, double u1, double u2, double v1, double v2)
     CornerTerm(d, u1, v1);
 }
 
-CollidedResult CollidedPower(const Problem& problem, const std::vector<float>& opticalDepth,
-                             int light)
+namespace
 {
-  const RteLattice lat = problem.lattice;
-  const int numLights = static_cast<int>(problem.lights.size());
-  const std::size_t n = problem.StoredPoints();
-  const double s[3] = { lat.sx, lat.sy, lat.sz };
-  const int dims[3] = { lat.nx, lat.ny, lat.nz };
-  CollidedResult out;
-  if (n == 0)
+// CollidedPower as named steps over the geometry they share: the light in solver coordinates,
+// the domain box, the optical-depth field; then the power into the light's own cell and the
+// flux through every face, axis by axis.
+class CollidedCalculation
+{
+public:
+  CollidedCalculation(const Problem& problem, const std::vector<float>& opticalDepth, int light)
+    : Problem_(problem), Lat(problem.lattice), Light(light)
   {
-    return out; // a slab that owns no layers
+    const RteLattice& lat = this->Lat;
+    this->S[0] = lat.sx;
+    this->S[1] = lat.sy;
+    this->S[2] = lat.sz;
+    this->Dims[0] = lat.nx;
+    this->Dims[1] = lat.ny;
+    this->Dims[2] = lat.nz;
+    this->KOffset = lat.kGlobal;
+    const RteLight& l = problem.lights[static_cast<std::size_t>(light)];
+    this->Phi0 = l.intensity;
+    this->PlaceLight(l);
+    // the domain box (global solver coordinates)
+    for (int a = 0; a < 3; ++a)
+      this->Lo[a] = -0.5 * this->S[a];
+    this->Hi[0] = (lat.nx - 0.5) * this->S[0];
+    this->Hi[1] = (lat.ny - 0.5) * this->S[1];
+    this->Hi[2] = (lat.nzGlobal - 0.5) * this->S[2];
+    this->MakeRatioField(opticalDepth);
   }
-  const RteLight& l = problem.lights[static_cast<std::size_t>(light)];
-  const double phi0 = l.intensity;
+
+  CollidedResult Run()
+  {
+    CollidedResult out;
+    out.power.assign(this->Problem_.StoredPoints(), 0.0);
+    this->AddLightCell(out);
+    for (int a = 0; a < 3; ++a)
+      this->DepositFaceFluxes(a, this->FaceFluxes(a), out);
+    // rounding can leave a cell of a vacuum or an unlit corner a hair below zero
+    for (double& p : out.power)
+      p = std::max(p, 0.0);
+    return out;
+  }
+
+private:
   // the light in global solver coordinates; one lying on a face plane is moved just inside
   // the cell above the plane, so that its power is counted in exactly one cell
-  double L[3] = { l.x, l.y, l.z };
-  for (int a = 0; a < 3; ++a)
+  void PlaceLight(const RteLight& l)
   {
-    const double t = L[a] / s[a] + 0.5;
-    if (std::fabs(t - std::round(t)) < 1e-5)
+    this->L[0] = l.x;
+    this->L[1] = l.y;
+    this->L[2] = l.z;
+    for (int a = 0; a < 3; ++a)
     {
-      L[a] += 2e-5 * s[a];
+      const double t = this->L[a] / this->S[a] + 0.5;
+      if (std::fabs(t - std::round(t)) < 1e-5)
+        this->L[a] += 2e-5 * this->S[a];
     }
   }
-  // the domain box (global solver coordinates)
-  const double lo[3] = { -0.5 * s[0], -0.5 * s[1], -0.5 * s[2] };
-  const double hi[3] = { (lat.nx - 0.5) * s[0], (lat.ny - 0.5) * s[1], (lat.nzGlobal - 0.5) * s[2] };
-  RatioField field;
-  field.nx = lat.nx;
-  field.ny = lat.ny;
-  field.nz = lat.nz;
-  field.ratio.resize(n);
-  for (int k = 0; k < lat.nz; ++k)
-    for (int j = 0; j < lat.ny; ++j)
-      for (int i = 0; i < lat.nx; ++i)
-      {
-        const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
-        const double X[3] = { i * s[0], j * s[1], (k + lat.kGlobal) * s[2] };
-        const double len = LengthInside(L, X, lo, hi);
-        field.ratio[p] = len > 1e-4 ? opticalDepth[p * numLights + light] / len : problem.extinction[p];
-      }
-  const int kOffset = lat.kGlobal;
-  const double zGlobalPlanes = lat.nzGlobal; // z planes of the domain: 0 and nzGlobal
 
-  out.power.assign(n, 0.0);
-  // the light's own cell
+  // tau per unit length along the ray from the light to each stored point
+  void MakeRatioField(const std::vector<float>& opticalDepth)
+  {
+    const RteLattice& lat = this->Lat;
+    const int numLights = static_cast<int>(this->Problem_.lights.size());
+    this->Field.nx = lat.nx;
+    this->Field.ny = lat.ny;
+    this->Field.nz = lat.nz;
+    this->Field.ratio.resize(this->Problem_.StoredPoints());
+    for (int k = 0; k < lat.nz; ++k)
+      for (int j = 0; j < lat.ny; ++j)
+        for (int i = 0; i < lat.nx; ++i)
+        {
+          const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+          const double X[3] = { i * this->S[0], j * this->S[1], (k + lat.kGlobal) * this->S[2] };
+          const double len = LengthInside(this->L, X, this->Lo, this->Hi);
+          this->Field.ratio[p] = len > 1e-4
+            ? opticalDepth[p * numLights + this->Light] / len
+            : this->Problem_.extinction[p];
+        }
+  }
+
+  // the light's own cell (if this slab owns it) receives the whole emitted power
+  void AddLightCell(CollidedResult& out) const
   {
     int c[3] = { 0, 0, 0 };
     bool inside = true;
     for (int a = 0; a < 3; ++a)
     {
       // in double first: a light far outside would overflow the int
-      const double t = std::floor(L[a] / s[a] + 0.5) - (a == 2 ? kOffset : 0);
-      inside = inside && t >= 0.0 && t < dims[a];
+      const double t = std::floor(this->L[a] / this->S[a] + 0.5) - (a == 2 ? this->KOffset : 0);
+      inside = inside && t >= 0.0 && t < this->Dims[a];
       if (inside)
         c[a] = static_cast<int>(t);
     }
     if (inside)
-    {
-      out.power[(static_cast<std::size_t>(c[2]) * lat.ny + c[1]) * lat.nx + c[0]] += 4.0 * M_PI * phi0;
-    }
+      out.power[(static_cast<std::size_t>(c[2]) * this->Lat.ny + c[1]) * this->Lat.nx + c[0]] +=
+        4.0 * M_PI * this->Phi0;
   }
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  for (int a = 0; a < 3; ++a)
+
+  // solid angle times e^-tau over the sub-patch [u1, u2] x [v1, v2] (relative to the light)
+  // of the plane at coordinate x (distance d): a sub-patch close to the light compared with
+  // its size (where the solid angle crowds towards the foot of the perpendicular) is split in
+  // four, up to 14 times; one more than a quarter of a mean free path across, up to 3 times
+  // while its light is not negligible (tau < 20)
+  double Patch(int a, int b, int c, double x, double d, double u1, double u2, double v1,
+               double v2, int depth) const
+  {
+    const double* s = this->S;
+    double X[3];
+    X[a] = x;
+    X[b] = this->L[b] + 0.5 * (u1 + u2);
+    X[c] = this->L[c] + 0.5 * (v1 + v2);
+    const double ratio = this->Field.At(X[0] / s[0], X[1] / s[1], X[2] / s[2] - this->KOffset);
+    const double size = std::max(u2 - u1, v2 - v1);
+    const double r = std::sqrt(d * d + 0.25 * (u1 + u2) * (u1 + u2) + 0.25 * (v1 + v2) * (v1 + v2));
+    const double tau = LengthInside(this->L, X, this->Lo, this->Hi) * ratio;
+    if (depth < 14 && (r < 2.0 * size || (depth < 3 && ratio * size > 0.25 && tau < 20.0)))
+    {
+      const double um = 0.5 * (u1 + u2), vm = 0.5 * (v1 + v2);
+      return this->Patch(a, b, c, x, d, u1, um, v1, vm, depth + 1) +
+        this->Patch(a, b, c, x, d, um, u2, v1, vm, depth + 1) +
+        this->Patch(a, b, c, x, d, u1, um, vm, v2, depth + 1) +
+        this->Patch(a, b, c, x, d, um, u2, vm, v2, depth + 1);
+    }
+    const double omega = RectangleSolidAngle(d, u1, u2, v1, v2);
+    if (omega == 0.0)
+      return 0.0;
+    return omega * std::exp(-std::max(tau, 0.0));
+  }
+
+  // the flux along +a through one face (u along b, v along c) of the plane at x
+  double FaceFlux(int a, int b, int c, double x, int u, int v) const
+  {
+    const double* s = this->S;
+    const double d = x - this->L[a];
+    const double vc = (v + (c == 2 ? this->KOffset : 0)) * s[c];
+    const double uc = (u + (b == 2 ? this->KOffset : 0)) * s[b];
+    const double du = uc - this->L[b], dv = vc - this->L[c];
+    const double dist = std::sqrt(d * d + du * du + dv * dv) / std::max(s[b], s[c]);
+    const int m = Subdivision(dist);
+    const double hu = s[b] / m, hv = s[c] / m;
+    double sum = 0.0;
+    for (int q = 0; q < m; ++q)
+    {
+      const double v1 = dv - 0.5 * s[c] + q * hv;
+      for (int o = 0; o < m; ++o)
+      {
+        const double u1 = du - 0.5 * s[b] + o * hu;
+        sum += this->Patch(a, b, c, x, d, u1, u1 + hu, v1, v1 + hv, 0);
+      }
+    }
+    return this->Phi0 * sum;
+  }
+
+  // flux[f][v][u] through every face of the planes normal to axis a, the planes shared out
+  // among the hardware threads
+  std::vector<double> FaceFluxes(int a) const
   {
     const int b = (a + 1) % 3, c = (a + 2) % 3; // the face's two in-plane axes
-    const int planes = dims[a] + 1;
-    // flux[f][v][u]: along +a through face (u along b, v along c) of plane f
-    const std::size_t faces = static_cast<std::size_t>(dims[b]) * dims[c];
+    const int planes = this->Dims[a] + 1;
+    const std::size_t faces = static_cast<std::size_t>(this->Dims[b]) * this->Dims[c];
     std::vector<double> flux(static_cast<std::size_t>(planes) * faces, 0.0);
     std::atomic<int> next(0);
-    // solid angle times e^-tau over the sub-patch [u1, u2] x [v1, v2] (relative to the light)
-    // of the plane at coordinate x (distance d): a sub-patch close to the light compared with
-    // its size (where the solid angle crowds towards the foot of the perpendicular) is split in
-    // four, up to 14 times; one more than a quarter of a mean free path across, up to 3 times
-    // while its light is not negligible (tau < 20)
-    std::function<double(int, int, int, double, double, double, double, double, double, int)> patch =
-      [&](int a, int b, int c, double x, double d, double u1, double u2, double v1, double v2,
-          int depth) -> double {
-      double X[3];
-      X[a] = x;
-      X[b] = L[b] + 0.5 * (u1 + u2);
-      X[c] = L[c] + 0.5 * (v1 + v2);
-      const double ratio = field.At(X[0] / s[0], X[1] / s[1], X[2] / s[2] - kOffset);
-      const double size = std::max(u2 - u1, v2 - v1);
-      const double r = std::sqrt(d * d + 0.25 * (u1 + u2) * (u1 + u2) + 0.25 * (v1 + v2) * (v1 + v2));
-      const double tau = LengthInside(L, X, lo, hi) * ratio;
-      if (depth < 14 && (r < 2.0 * size || (depth < 3 && ratio * size > 0.25 && tau < 20.0)))
-      {
-        const double um = 0.5 * (u1 + u2), vm = 0.5 * (v1 + v2);
-        return patch(a, b, c, x, d, u1, um, v1, vm, depth + 1) +
-          patch(a, b, c, x, d, um, u2, v1, vm, depth + 1) +
-          patch(a, b, c, x, d, u1, um, vm, v2, depth + 1) +
-          patch(a, b, c, x, d, um, u2, vm, v2, depth + 1);
-      }
-      const double omega = RectangleSolidAngle(d, u1, u2, v1, v2);
-      if (omega == 0.0)
-        return 0.0;
-      return omega * std::exp(-std::max(tau, 0.0));
-    };
     auto work = [&]() {
       for (int f; (f = next.fetch_add(1)) < planes;)
       {
-        const double x = (f - 0.5 + (a == 2 ? kOffset : 0)) * s[a];
-        const double d = x - L[a];
-        for (int v = 0; v < dims[c]; ++v)
-        {
-          const double vc = (v + (c == 2 ? kOffset : 0)) * s[c];
-          for (int u = 0; u < dims[b]; ++u)
-          {
-            const double uc = (u + (b == 2 ? kOffset : 0)) * s[b];
-            const double du = uc - L[b], dv = vc - L[c];
-            const double dist = std::sqrt(d * d + du * du + dv * dv) /
-              std::max(s[b], s[c]);
-            const int m = Subdivision(dist);
-            const double hu = s[b] / m, hv = s[c] / m;
-            double sum = 0.0;
-            for (int q = 0; q < m; ++q)
-            {
-              const double v1 = dv - 0.5 * s[c] + q * hv;
-              for (int o = 0; o < m; ++o)
-              {
-                const double u1 = du - 0.5 * s[b] + o * hu;
-                sum += patch(a, b, c, x, d, u1, u1 + hu, v1, v1 + hv, 0);
-              }
-            }
-            flux[static_cast<std::size_t>(f) * faces + static_cast<std::size_t>(v) * dims[b] + u] =
-              phi0 * sum;
-          }
-        }
+        const double x = (f - 0.5 + (a == 2 ? this->KOffset : 0)) * this->S[a];
+        for (int v = 0; v < this->Dims[c]; ++v)
+          for (int u = 0; u < this->Dims[b]; ++u)
+            flux[static_cast<std::size_t>(f) * faces + static_cast<std::size_t>(v) * this->Dims[b] + u] =
+              this->FaceFlux(a, b, c, x, u, v);
       }
     };
+    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
     std::vector<std::thread> pool;
     for (unsigned t = 1; t < hw; ++t)
       pool.emplace_back(work);
     work();
     for (std::thread& t : pool)
       t.join();
-    // each face once: out of the cell below, into the cell above
+    return flux;
+  }
+
+  // each face once: out of the cell below, into the cell above; the domain's boundary faces
+  // count what escapes and what enters
+  void DepositFaceFluxes(int a, const std::vector<double>& flux, CollidedResult& out) const
+  {
+    const RteLattice& lat = this->Lat;
+    const int b = (a + 1) % 3, c = (a + 2) % 3;
+    const int* dims = this->Dims;
+    const int planes = dims[a] + 1;
+    const std::size_t faces = static_cast<std::size_t>(dims[b]) * dims[c];
     for (int f = 0; f < planes; ++f)
     {
-      const bool boundaryLow = a == 2 ? (f + kOffset == 0) : f == 0;
-      const bool boundaryHigh = a == 2 ? (f + kOffset == static_cast<int>(zGlobalPlanes)) : f == dims[a];
+      const bool boundaryLow = a == 2 ? (f + this->KOffset == 0) : f == 0;
+      const bool boundaryHigh = a == 2 ? (f + this->KOffset == lat.nzGlobal) : f == dims[a];
       for (int v = 0; v < dims[c]; ++v)
         for (int u = 0; u < dims[b]; ++u)
         {
@@ -270,12 +321,26 @@ CollidedResult CollidedPower(const Problem& problem, const std::vector<float>& o
         }
     }
   }
-  // rounding can leave a cell of a vacuum or an unlit corner a hair below zero
-  for (double& p : out.power)
-  {
-    p = std::max(p, 0.0);
-  }
-  return out;
+
+  const Problem& Problem_;
+  const RteLattice Lat;
+  const int Light;
+  double S[3];
+  int Dims[3];
+  int KOffset = 0;
+  double Phi0 = 0.0;
+  double L[3];
+  double Lo[3], Hi[3];
+  RatioField Field;
+};
+} // namespace
+
+CollidedResult CollidedPower(const Problem& problem, const std::vector<float>& opticalDepth,
+                             int light)
+{
+  if (problem.StoredPoints() == 0)
+    return CollidedResult{}; // a slab that owns no layers
+  return CollidedCalculation(problem, opticalDepth, light).Run();
 }
 
 } // namespace rte

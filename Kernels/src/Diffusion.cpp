@@ -327,12 +327,11 @@ void StepWeightMoments(double tau, double* m0, double* m1, double* m2)
   *m2 = (2.0 - e * (tau * tau + 2.0 * tau + 2.0)) / (tau * tau);
 }
 
-Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSource,
-                      const DiffusionOptions& options, DiffusionResult& result,
-                      const ProgressFunction& progress)
+namespace
 {
-  const auto t0 = std::chrono::steady_clock::now();
-  result = DiffusionResult();
+Status CheckDiffusionInputs(const Problem& problem, const std::vector<double>& cellSource,
+                            const DiffusionOptions& options)
+{
   const RteLattice& lat = problem.lattice;
   const std::size_t n = problem.StoredPoints();
   if (!StoresWholeGrid(problem))
@@ -353,20 +352,38 @@ Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSou
       << options.minTransportExtinction << " must both be > 0";
     return Status::Error(ErrorCode::InvalidProperty, s.str());
   }
-  ThreadPool pool(Threads(options.threads));
-  const int dims[3] = { lat.nx, lat.ny, lat.nz };
-  const double h[3] = { lat.sx, lat.sy, lat.sz };
-  const double area[3] = { h[1] * h[2], h[0] * h[2], h[0] * h[1] };
-  const double volume = h[0] * h[1] * h[2];
-  const std::size_t stride[3] = { 1, static_cast<std::size_t>(lat.nx),
-                                  static_cast<std::size_t>(lat.nx) * lat.ny };
+  return Status::Success();
+}
+
+// The cell geometry of the finite-volume operator
+struct CellGeometry
+{
+  int dims[3];
+  double h[3];
+  double area[3];
+  double volume;
+  std::size_t stride[3];
+
+  explicit CellGeometry(const RteLattice& lat)
+    : dims{ lat.nx, lat.ny, lat.nz }
+    , h{ lat.sx, lat.sy, lat.sz }
+    , area{ lat.sy * lat.sz, lat.sx * lat.sz, lat.sx * lat.sy }
+    , volume(lat.sx * lat.sy * lat.sz)
+    , stride{ 1, static_cast<std::size_t>(lat.nx), static_cast<std::size_t>(lat.nx) * lat.ny }
+  {
+  }
+};
+
+// -div(D grad phi) + sigma_a phi per cell volume: absorption on the diagonal, harmonic-mean
+// face conductances between neighbours, Marshak vacuum faces on the domain's boundary
+Operator AssembleOperator(const Problem& problem, const CellGeometry& cg, const std::vector<double>& D)
+{
+  const RteLattice& lat = problem.lattice;
+  const std::size_t n = problem.StoredPoints();
   Operator A;
   A.nx = lat.nx;
   A.ny = lat.ny;
   A.nz = lat.nz;
-  std::vector<double> D(n);
-  for (std::size_t p = 0; p < n; ++p)
-    D[p] = DiffusionCoefficient(problem, p, options.minTransportExtinction);
   A.diag.assign(n, 0.0);
   for (int a = 0; a < 3; ++a)
     A.G[a].assign(n, 0.0f);
@@ -377,44 +394,49 @@ Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSou
         const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
         const int c[3] = { i, j, k };
         const double sigmaA = problem.extinction[p] * (1.0 - problem.albedo[p]);
-        A.diag[p] += sigmaA * volume;
+        A.diag[p] += sigmaA * cg.volume;
         for (int a = 0; a < 3; ++a)
         {
           // Marshak vacuum faces: J = phi_c 2D / (h + 4D) per unit area
-          const double boundary = area[a] * 2.0 * D[p] / (h[a] + 4.0 * D[p]);
+          const double boundary = cg.area[a] * 2.0 * D[p] / (cg.h[a] + 4.0 * D[p]);
           if (c[a] == 0)
             A.diag[p] += boundary;
-          if (c[a] == dims[a] - 1)
+          if (c[a] == cg.dims[a] - 1)
             A.diag[p] += boundary;
           else
           {
-            const std::size_t q = p + stride[a];
+            const std::size_t q = p + cg.stride[a];
             // harmonic mean of D over the two half cells
-            const double G = area[a] * 2.0 * D[p] * D[q] / (h[a] * (D[p] + D[q]));
+            const double G = cg.area[a] * 2.0 * D[p] * D[q] / (cg.h[a] * (D[p] + D[q]));
             A.G[a][p] = static_cast<float>(G);
             A.diag[p] += G;
             A.diag[q] += G;
           }
         }
       }
-  // Conjugate gradients preconditioned by a multigrid V-cycle (above)
+  return A;
+}
+
+// Conjugate gradients preconditioned by a multigrid V-cycle (above): x from A x = b, x = 0 to
+// start; iterations and the final relative residual out
+Status SolveConjugateGradient(ThreadPool& pool, const Operator& A, const std::vector<double>& b,
+                              const DiffusionOptions& options, int maxIt,
+                              const ProgressFunction& progress, std::vector<double>& x,
+                              int& iterations, double& rel)
+{
+  const std::size_t n = b.size();
   Multigrid mg(A);
-  std::vector<double> x(n, 0.0), r(cellSource), z(n), d(n), Ad(n);
+  std::vector<double> r(b), z(n), d(n), Ad(n);
+  x.assign(n, 0.0);
   const double bNorm = std::sqrt(Dot(pool, r, r));
-  result.fluence.assign(n, 0.0f);
-  result.current.assign(3 * n, 0.0f);
+  iterations = 0;
+  rel = 0.0;
   if (!(bNorm > 0.0))
-  {
-    result.converged = true;
-    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return Status::Success();
-  }
-  const int maxIt = options.maxIterations > 0 ? options.maxIterations
-                                              : 20 * (lat.nx + lat.ny + lat.nz);
   mg.Apply(pool, A, r, z);
   d = z;
   double rz = Dot(pool, r, z);
-  double rel = 1.0;
+  rel = 1.0;
   int it = 0;
   for (; it < maxIt; ++it)
   {
@@ -444,19 +466,25 @@ Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSou
     if (progress && (it % 32) == 0 && !progress(std::min(1.0, std::log(rel) / std::log(options.tolerance))))
       return Status::Error(ErrorCode::Aborted, "diffusion solve aborted");
   }
-  result.iterations = it;
-  result.residual = rel;
-  result.converged = rel <= options.tolerance;
-  if (!result.converged)
+  iterations = it;
+  if (rel > options.tolerance)
   {
     std::ostringstream s;
     s << "the diffusion solve did not converge: relative residual " << rel << " after " << it
       << " conjugate-gradient iterations (tolerance " << options.tolerance << ")";
     return Status::Error(ErrorCode::NotConverged, s.str());
   }
-  // phi (solver units: the source is a power per cell, phi a power per area) and E = -D grad phi
-  // from the face currents (the mean of the two faces along each axis, the Marshak current on
-  // the domain's faces)
+  return Status::Success();
+}
+
+// phi (solver units: the source is a power per cell, phi a power per area) and E = -D grad phi
+// from the face currents (the mean of the two faces along each axis, the Marshak current on
+// the domain's faces)
+void WriteFluenceAndCurrent(const RteLattice& lat, const CellGeometry& cg, const Operator& A,
+                            const std::vector<double>& D, const std::vector<double>& x,
+                            DiffusionResult& result)
+{
+  const std::size_t n = x.size();
   for (std::size_t p = 0; p < n; ++p)
     result.fluence[p] = static_cast<float>(x[p]);
   for (int k = 0; k < lat.nz; ++k)
@@ -467,14 +495,46 @@ Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSou
         const int c[3] = { i, j, k };
         for (int a = 0; a < 3; ++a)
         {
-          const double boundary = 2.0 * D[p] / (h[a] + 4.0 * D[p]) * x[p];
+          const std::size_t st = cg.stride[a];
+          const double boundary = 2.0 * D[p] / (cg.h[a] + 4.0 * D[p]) * x[p];
           const double lower = c[a] > 0
-            ? A.G[a][p - stride[a]] * (x[p - stride[a]] - x[p]) / area[a] : -boundary;
-          const double upper = c[a] + 1 < dims[a]
-            ? A.G[a][p] * (x[p] - x[p + stride[a]]) / area[a] : boundary;
+            ? A.G[a][p - st] * (x[p - st] - x[p]) / cg.area[a] : -boundary;
+          const double upper = c[a] + 1 < cg.dims[a]
+            ? A.G[a][p] * (x[p] - x[p + st]) / cg.area[a] : boundary;
           result.current[3 * p + a] = static_cast<float>(0.5 * (lower + upper));
         }
       }
+}
+} // namespace
+
+Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSource,
+                      const DiffusionOptions& options, DiffusionResult& result,
+                      const ProgressFunction& progress)
+{
+  const auto t0 = std::chrono::steady_clock::now();
+  result = DiffusionResult();
+  Status status = CheckDiffusionInputs(problem, cellSource, options);
+  if (!status)
+    return status;
+  const RteLattice& lat = problem.lattice;
+  const std::size_t n = problem.StoredPoints();
+  ThreadPool pool(Threads(options.threads));
+  const CellGeometry cg(lat);
+  std::vector<double> D(n);
+  for (std::size_t p = 0; p < n; ++p)
+    D[p] = DiffusionCoefficient(problem, p, options.minTransportExtinction);
+  const Operator A = AssembleOperator(problem, cg, D);
+  result.fluence.assign(n, 0.0f);
+  result.current.assign(3 * n, 0.0f);
+  const int maxIt = options.maxIterations > 0 ? options.maxIterations
+                                              : 20 * (lat.nx + lat.ny + lat.nz);
+  std::vector<double> x;
+  status = SolveConjugateGradient(pool, A, cellSource, options, maxIt, progress, x,
+                                  result.iterations, result.residual);
+  result.converged = status.Ok();
+  if (!status)
+    return status;
+  WriteFluenceAndCurrent(lat, cg, A, D, x, result);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return Status::Success();
 }

@@ -26,7 +26,7 @@ std::string Fmt(const char* fmt, double a, double b = 0.0, double c = 0.0)
 double OpticalDepthAlong(const Scene& s, const double from[3], const double to[3])
 {
   const GridGeometry& g = s.grid;
-  const double h = std::min(g.spacing[0], std::min(g.spacing[1], g.spacing[2]));
+  const double h = g.SmallestSpacing();
   const double d[3] = { to[0] - from[0], to[1] - from[1], to[2] - from[2] };
   const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
   if (!(len > 0.0))
@@ -68,13 +68,16 @@ const char* EffectsName(Effects e)
   return "?";
 }
 
-SceneAnalysis AnalyzeScene(const Scene& s)
+namespace
 {
-  SceneAnalysis a;
+// The medium's statistics: occupied points and their bounding box, albedo and g ranges, the
+// largest optical thickness per step, and the largest optical (and transport optical) extent
+// along any grid line
+void AnalyzeMedium(const Scene& s, SceneAnalysis& a)
+{
   const GridGeometry& g = s.grid;
   const int nx = g.dims[0], ny = g.dims[1], nz = g.dims[2];
-  a.points = g.PointCount();
-  const double h = std::min(g.spacing[0], std::min(g.spacing[1], g.spacing[2]));
+  const double h = g.SmallestSpacing();
   a.albedoMin = a.anisotropyMin = std::numeric_limits<double>::max();
   a.albedoMax = a.anisotropyMax = -std::numeric_limits<double>::max();
   int box[6] = { nx, -1, ny, -1, nz, -1 };
@@ -130,43 +133,56 @@ SceneAnalysis AnalyzeScene(const Scene& s)
       a.transportOpticalExtent = std::max(a.transportOpticalExtent, v);
   a.multipleScatteringEstimate =
     a.occupiedPoints ? std::max(0.0, a.albedoMax) * (1.0 - std::exp(-a.opticalExtent)) : 0.0;
+}
 
-  // per light: the nearest occupied point (over the occupied points; a grid of 10^7 points and
-  // a few lights is a fraction of a second), the optical depth to it, and the bounds
-  for (const PointLight& l : s.lights)
-  {
-    LightAnalysis la;
-    la.power = l.power;
-    double best = std::numeric_limits<double>::max();
-    double nearest[3] = { 0, 0, 0 };
-    p = 0;
-    for (int k = 0; k < nz && a.occupiedPoints; ++k)
-      for (int j = 0; j < ny; ++j)
-        for (int i = 0; i < nx; ++i, ++p)
+// Per light: the nearest occupied point (over the occupied points; a grid of 10^7 points and a
+// few lights is a fraction of a second), the optical depth to it, and the fluence bounds
+LightAnalysis AnalyzeLight(const Scene& s, const SceneAnalysis& a, const PointLight& l)
+{
+  const GridGeometry& g = s.grid;
+  const int nx = g.dims[0], ny = g.dims[1], nz = g.dims[2];
+  const double h = g.SmallestSpacing();
+  LightAnalysis la;
+  la.power = l.power;
+  double best = std::numeric_limits<double>::max();
+  double nearest[3] = { 0, 0, 0 };
+  std::size_t p = 0;
+  for (int k = 0; k < nz && a.occupiedPoints; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i, ++p)
+      {
+        if (!(s.medium.extinction[p] > 0.0f))
+          continue;
+        const double x[3] = { g.origin[0] + i * g.spacing[0], g.origin[1] + j * g.spacing[1],
+          g.origin[2] + k * g.spacing[2] };
+        const double d2 = (x[0] - l.position[0]) * (x[0] - l.position[0]) +
+          (x[1] - l.position[1]) * (x[1] - l.position[1]) +
+          (x[2] - l.position[2]) * (x[2] - l.position[2]);
+        if (d2 < best)
         {
-          if (!(s.medium.extinction[p] > 0.0f))
-            continue;
-          const double x[3] = { g.origin[0] + i * g.spacing[0], g.origin[1] + j * g.spacing[1],
-            g.origin[2] + k * g.spacing[2] };
-          const double d2 = (x[0] - l.position[0]) * (x[0] - l.position[0]) +
-            (x[1] - l.position[1]) * (x[1] - l.position[1]) +
-            (x[2] - l.position[2]) * (x[2] - l.position[2]);
-          if (d2 < best)
-          {
-            best = d2;
-            std::copy(x, x + 3, nearest);
-          }
+          best = d2;
+          std::copy(x, x + 3, nearest);
         }
-    if (a.occupiedPoints)
-    {
-      la.distanceToMedium = std::sqrt(best);
-      la.opticalDepthToMedium = OpticalDepthAlong(s, l.position.data(), nearest);
-      const double r = std::max(la.distanceToMedium, 0.5 * h);
-      la.fluenceUpperBound = l.power / (4.0 * M_PI * r * r);
-      la.fluenceEstimate = la.fluenceUpperBound * std::exp(-la.opticalDepthToMedium);
-    }
-    a.lights.push_back(la);
+      }
+  if (a.occupiedPoints)
+  {
+    la.distanceToMedium = std::sqrt(best);
+    la.opticalDepthToMedium = OpticalDepthAlong(s, l.position.data(), nearest);
+    const double r = std::max(la.distanceToMedium, 0.5 * h);
+    la.fluenceUpperBound = l.power / (4.0 * M_PI * r * r);
+    la.fluenceEstimate = la.fluenceUpperBound * std::exp(-la.opticalDepthToMedium);
   }
+  return la;
+}
+} // namespace
+
+SceneAnalysis AnalyzeScene(const Scene& s)
+{
+  SceneAnalysis a;
+  a.points = s.grid.PointCount();
+  AnalyzeMedium(s, a);
+  for (const PointLight& l : s.lights)
+    a.lights.push_back(AnalyzeLight(s, a, l));
   double strongest = 0.0;
   for (const LightAnalysis& la : a.lights)
     strongest = std::max(strongest, la.fluenceEstimate);
@@ -184,15 +200,11 @@ std::string EffectsDecision::Report() const
   return r;
 }
 
-EffectsDecision DecideEffects(const Scene& scene, const SceneAnalysis& a, Effects requested)
+namespace
 {
-  EffectsDecision d;
-  d.requested = requested;
-  const bool autoMode = requested == Effects::Auto;
-  double totalPower = 0.0;
-  for (const PointLight& l : scene.lights)
-    totalPower += l.power;
-
+// what the analysis found: the medium, and each light's distance and optical depth to it
+void DescribeScene(const SceneAnalysis& a, EffectsDecision& d)
+{
   d.notes.push_back(Fmt("medium: %.0f of %.0f points occupied; albedo %.3g..", static_cast<double>(a.occupiedPoints),
                       static_cast<double>(a.points), a.albedoMin) +
     Fmt("%.3g, anisotropy %.3g..", a.albedoMax, a.anisotropyMin) +
@@ -205,28 +217,30 @@ EffectsDecision DecideEffects(const Scene& scene, const SceneAnalysis& a, Effect
       Fmt(": power %.3g, %.3g world units and optical depth %.3g from the medium", la.power,
         la.distanceToMedium, la.opticalDepthToMedium));
   }
+}
 
-  // Auto's choice of effects
-  Effects autoChoice = Effects::MultipleScattering;
-  std::string why;
+// the effects Auto takes for this scene, and why (one sentence)
+Effects AutoEffects(const SceneAnalysis& a, double totalPower, std::string& why)
+{
+  Effects choice = Effects::MultipleScattering;
   if (a.occupiedPoints == 0)
   {
-    autoChoice = Effects::Nothing;
+    choice = Effects::Nothing;
     why = "no medium: sigma_t is 0 everywhere, nothing to solve";
   }
   else if (!(totalPower > 0.0))
   {
-    autoChoice = Effects::Nothing;
+    choice = Effects::Nothing;
     why = "no light: every light has power 0, nothing to solve";
   }
   else if (a.albedoMax <= 0.0)
   {
-    autoChoice = Effects::DirectOnly;
+    choice = Effects::DirectOnly;
     why = "albedo 0 everywhere: nothing scatters, the direct term is the whole answer (exact)";
   }
   else if (a.multipleScatteringEstimate < kSingleScatteringThreshold)
   {
-    autoChoice = Effects::SingleScattering;
+    choice = Effects::SingleScattering;
     why = Fmt("optically thin: multiply-scattered share estimated at %.3g (albedo %.3g x (1 - "
               "exp(-optical extent))) < %.3g: single scattering, no iteration",
       a.multipleScatteringEstimate, a.albedoMax, kSingleScatteringThreshold);
@@ -237,16 +251,12 @@ EffectsDecision DecideEffects(const Scene& scene, const SceneAnalysis& a, Effect
               "solve",
       a.multipleScatteringEstimate, kSingleScatteringThreshold);
   }
-  d.chosen = autoMode ? autoChoice : requested;
-  if (autoMode)
-  {
-    d.notes.push_back(why);
-  }
-  else
-  {
-    d.notes.push_back(std::string("requested ") + EffectsName(requested) + "; Auto would take " +
-      EffectsName(autoChoice) + " (" + why + ")");
-  }
+  return choice;
+}
+
+// which stages the chosen effects run, and what they leave out
+void ApplyChoice(const SceneAnalysis& a, bool autoMode, EffectsDecision& d)
+{
   switch (d.chosen)
   {
     case Effects::Nothing:
@@ -271,59 +281,89 @@ EffectsDecision DecideEffects(const Scene& scene, const SceneAnalysis& a, Effect
       d.chosen = Effects::MultipleScattering;
       break;
   }
+}
 
+// for the full solve: the regime's note, the isotropic kernel where g = 0 everywhere, and (Auto
+// only) the crop to the medium's bounding box
+void ChooseIterationShortcuts(const Scene& scene, const SceneAnalysis& a, bool autoMode,
+                              EffectsDecision& d)
+{
+  // which media term the measured regime favours (MCX scenes, docs/Accuracy.md): a note only
+  if (a.transportOpticalExtent >= kDiffusiveTransportExtent)
+    d.notes.push_back(Fmt("transport optical extent %.3g >= %.0f (diffusive): the diffusion solve "
+                          "alone (FCCIteration NumberOfIterations = 0) was measured closer to Monte "
+                          "Carlo than the converged iteration on every such reference scene "
+                          "(extents 12.8-64: L2 1.1-11 %% against 3.2-18 %%, with the transport correction where g >= 0.7, "
+                          "near-light scattering and the thick-step rule)",
+      a.transportOpticalExtent, kDiffusiveTransportExtent));
+  else if (a.transportOpticalExtent < kThinTransportExtent)
+    d.notes.push_back(Fmt("transport optical extent %.3g < %.0f (thin): iterate; the diffusion solve "
+                          "alone was measured wrong on such reference scenes (absorbed power +51 %% "
+                          "at extent 1.5, +5.5 %% at 3.2; the iteration: +4.5 %%, +0.85 %%)",
+      a.transportOpticalExtent, kThinTransportExtent));
+  d.isotropicKernel = a.anisotropyMin == 0.0 && a.anisotropyMax == 0.0;
+  if (d.isotropicKernel)
+    d.notes.push_back("g = 0 everywhere: the isotropic kernel (no phase matrix; exact)");
+  const int* b = a.occupiedBox;
+  int box[6];
+  for (int c = 0; c < 3; ++c)
+  {
+    box[2 * c] = std::max(0, b[2 * c] - 1);
+    box[2 * c + 1] = std::min(scene.grid.dims[c] - 1, b[2 * c + 1] + 1);
+  }
+  const double boxPoints = static_cast<double>(box[1] - box[0] + 1) * (box[3] - box[2] + 1) *
+    (box[5] - box[4] + 1);
+  if (autoMode && boxPoints <= kCropFraction * static_cast<double>(a.points))
+  {
+    d.crop = true;
+    std::copy(box, box + 6, d.cropBox);
+    d.notes.push_back(Fmt("the medium fills %.1f%% of the grid: the iteration runs on its "
+                          "bounding box plus one layer (exact inside; the media term outside "
+                          "the box, in vacuum, is not computed: 0)",
+      100.0 * boxPoints / a.points));
+  }
+}
+
+// Auto only: lights whose direct fluence in the medium is negligible (never all of them)
+void DropNegligibleLights(const SceneAnalysis& a, EffectsDecision& d)
+{
+  for (std::size_t l = 0; l < a.lights.size(); ++l)
+  {
+    if (a.lights[l].negligible && d.droppedLights.size() + 1 < a.lights.size())
+    {
+      d.droppedLights.push_back(static_cast<int>(l));
+      d.notes.push_back("light " + std::to_string(l) +
+        Fmt(" dropped: its direct fluence in the medium is at most %.3g, below %.0e of the "
+            "strongest light's (about %.3g)",
+          a.lights[l].fluenceUpperBound, kNegligibleLight,
+          a.lights[l].fluenceUpperBound / kNegligibleLight));
+    }
+  }
+}
+} // namespace
+
+EffectsDecision DecideEffects(const Scene& scene, const SceneAnalysis& a, Effects requested)
+{
+  EffectsDecision d;
+  d.requested = requested;
+  const bool autoMode = requested == Effects::Auto;
+  double totalPower = 0.0;
+  for (const PointLight& l : scene.lights)
+    totalPower += l.power;
+  DescribeScene(a, d);
+  std::string why;
+  const Effects autoChoice = AutoEffects(a, totalPower, why);
+  d.chosen = autoMode ? autoChoice : requested;
+  if (autoMode)
+    d.notes.push_back(why);
+  else
+    d.notes.push_back(std::string("requested ") + EffectsName(requested) + "; Auto would take " +
+      EffectsName(autoChoice) + " (" + why + ")");
+  ApplyChoice(a, autoMode, d);
   if (d.iterate)
-  {
-    // which media term the measured regime favours (MCX scenes, docs/Accuracy.md): a note only
-    if (a.transportOpticalExtent >= kDiffusiveTransportExtent)
-      d.notes.push_back(Fmt("transport optical extent %.3g >= %.0f (diffusive): the diffusion solve "
-                            "alone (FCCIteration NumberOfIterations = 0) was measured closer to Monte "
-                            "Carlo than the converged iteration on every such reference scene "
-                            "(extents 12.8-64: L2 1.1-11 %% against 3.2-18 %%, with the transport correction where g >= 0.7, "
-                            "near-light scattering and the thick-step rule)",
-        a.transportOpticalExtent, kDiffusiveTransportExtent));
-    else if (a.transportOpticalExtent < kThinTransportExtent)
-      d.notes.push_back(Fmt("transport optical extent %.3g < %.0f (thin): iterate; the diffusion solve "
-                            "alone was measured wrong on such reference scenes (absorbed power +51 %% "
-                            "at extent 1.5, +5.5 %% at 3.2; the iteration: +4.5 %%, +0.85 %%)",
-        a.transportOpticalExtent, kThinTransportExtent));
-    d.isotropicKernel = a.anisotropyMin == 0.0 && a.anisotropyMax == 0.0;
-    if (d.isotropicKernel)
-      d.notes.push_back("g = 0 everywhere: the isotropic kernel (no phase matrix; exact)");
-    const int* b = a.occupiedBox;
-    int box[6];
-    for (int c = 0; c < 3; ++c)
-    {
-      box[2 * c] = std::max(0, b[2 * c] - 1);
-      box[2 * c + 1] = std::min(scene.grid.dims[c] - 1, b[2 * c + 1] + 1);
-    }
-    const double boxPoints = static_cast<double>(box[1] - box[0] + 1) * (box[3] - box[2] + 1) *
-      (box[5] - box[4] + 1);
-    if (autoMode && boxPoints <= kCropFraction * static_cast<double>(a.points))
-    {
-      d.crop = true;
-      std::copy(box, box + 6, d.cropBox);
-      d.notes.push_back(Fmt("the medium fills %.1f%% of the grid: the iteration runs on its "
-                            "bounding box plus one layer (exact inside; the media term outside "
-                            "the box, in vacuum, is not computed: 0)",
-        100.0 * boxPoints / a.points));
-    }
-  }
+    ChooseIterationShortcuts(scene, a, autoMode, d);
   if (autoMode && d.chosen != Effects::Nothing)
-  {
-    for (std::size_t l = 0; l < a.lights.size(); ++l)
-    {
-      if (a.lights[l].negligible && d.droppedLights.size() + 1 < a.lights.size())
-      {
-        d.droppedLights.push_back(static_cast<int>(l));
-        d.notes.push_back("light " + std::to_string(l) +
-          Fmt(" dropped: its direct fluence in the medium is at most %.3g, below %.0e of the "
-              "strongest light's (about %.3g)",
-            a.lights[l].fluenceUpperBound, kNegligibleLight,
-            a.lights[l].fluenceUpperBound / kNegligibleLight));
-      }
-    }
-  }
+    DropNegligibleLights(a, d);
   return d;
 }
 

@@ -52,11 +52,10 @@ std::string Num(double v)
   s << v;
   return s.str();
 }
-} // namespace
 
-Status ValidateScene(const Scene& scene)
+// dimensions, spacing, origin, anisotropy of the spacing, size
+Status ValidateGrid(const GridGeometry& grid)
 {
-  const GridGeometry& grid = scene.grid;
   for (int c = 0; c < 3; ++c)
   {
     if (grid.dims[c] < 1)
@@ -83,7 +82,7 @@ Status ValidateScene(const Scene& scene)
     // are the spacing ratios, and squared distances and voxel volumes are formed in single
     // precision. Beyond a ratio of 1000 the twelve FCC directions no longer sample the sphere
     // (and products of such steps leave the float range): resample the volume instead.
-    const double lo = std::min(grid.spacing[0], std::min(grid.spacing[1], grid.spacing[2]));
+    const double lo = grid.SmallestSpacing();
     const double hi = std::max(grid.spacing[0], std::max(grid.spacing[1], grid.spacing[2]));
     if (hi / lo > 1000.0)
     {
@@ -96,9 +95,17 @@ Status ValidateScene(const Scene& scene)
   const double maxPoints = static_cast<double>(std::numeric_limits<int>::max()) * 64.0;
   if (static_cast<double>(grid.dims[0]) * grid.dims[1] * grid.dims[2] > maxPoints)
   {
-    return Status::Error(ErrorCode::EmptyGrid, "the grid has too many points");
+    return Status::Error(ErrorCode::EmptyGrid,
+      "the grid has " + Num(static_cast<double>(grid.dims[0]) * grid.dims[1] * grid.dims[2]) +
+        " points, more than the solver indexes (" + Num(maxPoints) + "); split or resample it");
   }
-  const Medium& m = scene.medium;
+  return Status::Success();
+}
+
+// whole layers of finite, non-negative extinction inside the grid, within the float range
+Status ValidateExtinction(const GridGeometry& grid, const Medium& m)
+{
+  const double lengthScale = grid.SmallestSpacing();
   const std::size_t layer = static_cast<std::size_t>(grid.dims[0]) * grid.dims[1];
   const std::size_t layers = m.extinction.size() / layer;
   if (m.extinction.size() % layer != 0 || m.firstLayer < 0 ||
@@ -110,8 +117,6 @@ Status ValidateScene(const Scene& scene)
         " inside the grid's " + std::to_string(grid.dims[2]) + " layers");
   }
   const std::size_t n = m.extinction.size();
-  const double lengthScale =
-    std::min(grid.spacing[0], std::min(grid.spacing[1], grid.spacing[2]));
   for (std::size_t p = 0; p < n; ++p)
   {
     float v = m.extinction[p];
@@ -130,6 +135,13 @@ Status ValidateScene(const Scene& scene)
           ") is beyond the float range the solver works in");
     }
   }
+  return Status::Success();
+}
+
+// one albedo per point in [0, 1], or a uniform one
+Status ValidateAlbedo(const GridGeometry& grid, const Medium& m)
+{
+  const std::size_t n = m.extinction.size();
   if (!m.albedo.empty() && m.albedo.size() != n)
   {
     return Status::Error(ErrorCode::InvalidAlbedo,
@@ -151,6 +163,13 @@ Status ValidateScene(const Scene& scene)
     return Status::Error(ErrorCode::InvalidAlbedo,
       "Albedo is " + Num(m.uniformAlbedo) + ": it must be in [0, 1]");
   }
+  return Status::Success();
+}
+
+// one Henyey-Greenstein g per point with |g| < 1, or a uniform one
+Status ValidateAnisotropy(const GridGeometry& grid, const Medium& m)
+{
+  const std::size_t n = m.extinction.size();
   if (!m.anisotropy.empty() && m.anisotropy.size() != n)
   {
     return Status::Error(ErrorCode::InvalidAnisotropy,
@@ -173,13 +192,20 @@ Status ValidateScene(const Scene& scene)
     return Status::Error(ErrorCode::InvalidAnisotropy,
       "Anisotropy is " + Num(m.uniformAnisotropy) + ": it must satisfy |g| < 1");
   }
-  if (scene.lights.empty())
+  return Status::Success();
+}
+
+// at least one light; finite positions not absurdly far away; finite, non-negative powers
+Status ValidateLights(const GridGeometry& grid, const std::vector<PointLight>& lights)
+{
+  const double lengthScale = grid.SmallestSpacing();
+  if (lights.empty())
   {
     return Status::Error(ErrorCode::NoLights, "the scene has no light: add at least one light");
   }
-  for (std::size_t l = 0; l < scene.lights.size(); ++l)
+  for (std::size_t l = 0; l < lights.size(); ++l)
   {
-    const PointLight& light = scene.lights[l];
+    const PointLight& light = lights[l];
     for (int c = 0; c < 3; ++c)
     {
       if (!std::isfinite(light.position[c]))
@@ -203,16 +229,22 @@ Status ValidateScene(const Scene& scene)
           ": it must be finite and >= 0");
     }
   }
-  // The solver works in units of the smallest spacing and the largest power, and writes
-  // fluences (power / length^2) as float: their unit power / h^2 must sit well inside the float
-  // range (FLT_MAX 3.4e38, FLT_MIN 1.2e-38), with room for the peak next to a light and for
-  // sums over the grid. Outside it the outputs would be inf or flush to 0 without a word.
+  return Status::Success();
+}
+
+// The solver works in units of the smallest spacing and the largest power, and writes
+// fluences (power / length^2) as float: their unit power / h^2 must sit well inside the float
+// range (FLT_MAX 3.4e38, FLT_MIN 1.2e-38), with room for the peak next to a light and for
+// sums over the grid. Outside it the outputs would be inf or flush to 0 without a word.
+Status ValidateFluenceUnit(const GridGeometry& grid, const std::vector<PointLight>& lights)
+{
+  const double lengthScale = grid.SmallestSpacing();
   double maxPower = 0.0;
   std::size_t brightest = 0;
-  for (std::size_t l = 0; l < scene.lights.size(); ++l)
-    if (scene.lights[l].power > maxPower)
+  for (std::size_t l = 0; l < lights.size(); ++l)
+    if (lights[l].power > maxPower)
     {
-      maxPower = scene.lights[l].power;
+      maxPower = lights[l].power;
       brightest = l;
     }
   if (maxPower > 0.0)
@@ -228,6 +260,23 @@ Status ValidateScene(const Scene& scene)
     }
   }
   return Status::Success();
+}
+} // namespace
+
+Status ValidateScene(const Scene& scene)
+{
+  Status s = ValidateGrid(scene.grid);
+  if (s)
+    s = ValidateExtinction(scene.grid, scene.medium);
+  if (s)
+    s = ValidateAlbedo(scene.grid, scene.medium);
+  if (s)
+    s = ValidateAnisotropy(scene.grid, scene.medium);
+  if (s)
+    s = ValidateLights(scene.grid, scene.lights);
+  if (s)
+    s = ValidateFluenceUnit(scene.grid, scene.lights);
+  return s;
 }
 
 namespace
@@ -284,62 +333,31 @@ double MaxOpticalThicknessPerStep(const Problem& problem)
   return m;
 }
 
-Status MakeProblem(const Scene& scene, const Slab& slabIn, Problem& problem)
+namespace
 {
-  const GridGeometry& grid = scene.grid;
-  const int nz = grid.dims[2];
-  Slab slab = slabIn;
-  if (slab.zEnd < 0)
-  {
-    slab.zEnd = nz;
-  }
-  if (slab.zBegin < 0 || slab.zBegin > slab.zEnd || slab.zEnd > nz)
-  {
-    return Status::Error(ErrorCode::InvalidState,
-      "slab z range [" + std::to_string(slab.zBegin) + ", " + std::to_string(slab.zEnd) +
-        ") is not inside [0, " + std::to_string(nz) + ")");
-  }
-  // a slab that owns nothing (more ranks than layers) stores nothing
-  const bool empty = slab.zEnd == slab.zBegin;
-  const int ghostLow = !empty && slab.zBegin > 0 ? 1 : 0;
-  const int ghostHigh = !empty && slab.zEnd < nz ? 1 : 0;
-  const int storedBegin = slab.zBegin - ghostLow;
-  const int storedEnd = slab.zEnd + ghostHigh;
-
-  problem = Problem();
-  problem.grid = grid;
-  problem.lengthScale = std::min(grid.spacing[0], std::min(grid.spacing[1], grid.spacing[2]));
-  double maxPower = 0.0;
-  for (const PointLight& l : scene.lights)
-  {
-    maxPower = std::max(maxPower, l.power);
-  }
-  problem.powerScale = maxPower > 0.0 ? maxPower : 1.0;
-
+// The lattice of the stored layers [storedBegin, storedEnd) of the slab (ghost layers included)
+void SetLattice(const GridGeometry& grid, const Slab& slab, int storedBegin, int storedEnd,
+                Problem& problem)
+{
   RteLattice& lat = problem.lattice;
+  const int ghostLow = slab.zBegin - storedBegin;
   lat.nx = grid.dims[0];
   lat.ny = grid.dims[1];
   lat.nz = storedEnd - storedBegin;
   lat.kBegin = ghostLow;
   lat.kEnd = ghostLow + (slab.zEnd - slab.zBegin);
   lat.kGlobal = storedBegin;
-  lat.nzGlobal = nz;
+  lat.nzGlobal = grid.dims[2];
   lat.sx = static_cast<float>(grid.spacing[0] / problem.lengthScale);
   lat.sy = static_cast<float>(grid.spacing[1] / problem.lengthScale);
   lat.sz = static_cast<float>(grid.spacing[2] / problem.lengthScale);
+}
 
-  const std::size_t layer = problem.LayerPoints();
-  const std::size_t stored = layer * static_cast<std::size_t>(lat.nz);
-  const Medium& m = scene.medium;
-  const int mediumLayers = static_cast<int>(m.extinction.size() / layer);
-  if (!empty && (storedBegin < m.firstLayer || storedEnd > m.firstLayer + mediumLayers))
-  {
-    return Status::Error(ErrorCode::InvalidState,
-      "the medium holds layers [" + std::to_string(m.firstLayer) + ", " +
-        std::to_string(m.firstLayer + mediumLayers) + ") but the slab needs [" +
-        std::to_string(storedBegin) + ", " + std::to_string(storedEnd) + ")");
-  }
-  const std::size_t first = empty ? 0 : layer * static_cast<std::size_t>(storedBegin - m.firstLayer);
+// sigma_t (per unit of the smallest spacing), albedo and g of `stored` points from the medium's
+// value `first` on; g as one value when it is the same everywhere (saves a field in the
+// iteration)
+Status CopyMedium(const Medium& m, std::size_t first, std::size_t stored, Problem& problem)
+{
   try
   {
     problem.extinction.resize(stored);
@@ -350,7 +368,6 @@ Status MakeProblem(const Scene& scene, const Slab& slabIn, Problem& problem)
         static_cast<float>(static_cast<double>(m.extinction[first + p]) * problem.lengthScale);
       problem.albedo[p] = m.albedo.empty() ? m.uniformAlbedo : m.albedo[first + p];
     }
-    // anisotropy: one value when it is the same everywhere (saves a field in the iteration)
     bool uniform = true;
     float g0 = (m.anisotropy.empty() || stored == 0) ? m.uniformAnisotropy : m.anisotropy[first];
     for (float g : m.anisotropy)
@@ -377,7 +394,14 @@ Status MakeProblem(const Scene& scene, const Slab& slabIn, Problem& problem)
     return Status::Error(ErrorCode::OutOfMemory,
       "could not allocate the medium fields for " + std::to_string(stored) + " points");
   }
+  return Status::Success();
+}
 
+// the lights in solver units: positions from the grid's origin in smallest spacings,
+// intensities (power / 4 pi) relative to the strongest light's power
+void AddSolverLights(const Scene& scene, Problem& problem)
+{
+  const GridGeometry& grid = scene.grid;
   for (const PointLight& l : scene.lights)
   {
     RteLight s;
@@ -387,6 +411,58 @@ Status MakeProblem(const Scene& scene, const Slab& slabIn, Problem& problem)
     s.intensity = static_cast<float>(l.power / problem.powerScale / (4.0 * M_PI));
     problem.lights.push_back(s);
   }
+}
+} // namespace
+
+Status MakeProblem(const Scene& scene, const Slab& slabIn, Problem& problem)
+{
+  const GridGeometry& grid = scene.grid;
+  const int nz = grid.dims[2];
+  Slab slab = slabIn;
+  if (slab.zEnd < 0)
+  {
+    slab.zEnd = nz;
+  }
+  if (slab.zBegin < 0 || slab.zBegin > slab.zEnd || slab.zEnd > nz)
+  {
+    return Status::Error(ErrorCode::InvalidState,
+      "slab z range [" + std::to_string(slab.zBegin) + ", " + std::to_string(slab.zEnd) +
+        ") is not inside [0, " + std::to_string(nz) + ")");
+  }
+  // a slab that owns nothing (more ranks than layers) stores nothing
+  const bool empty = slab.zEnd == slab.zBegin;
+  const int ghostLow = !empty && slab.zBegin > 0 ? 1 : 0;
+  const int ghostHigh = !empty && slab.zEnd < nz ? 1 : 0;
+  const int storedBegin = slab.zBegin - ghostLow;
+  const int storedEnd = slab.zEnd + ghostHigh;
+
+  problem = Problem();
+  problem.grid = grid;
+  problem.lengthScale = grid.SmallestSpacing();
+  double maxPower = 0.0;
+  for (const PointLight& l : scene.lights)
+  {
+    maxPower = std::max(maxPower, l.power);
+  }
+  problem.powerScale = maxPower > 0.0 ? maxPower : 1.0;
+  SetLattice(grid, slab, storedBegin, storedEnd, problem);
+
+  const std::size_t layer = problem.LayerPoints();
+  const std::size_t stored = layer * static_cast<std::size_t>(problem.lattice.nz);
+  const Medium& m = scene.medium;
+  const int mediumLayers = static_cast<int>(m.extinction.size() / layer);
+  if (!empty && (storedBegin < m.firstLayer || storedEnd > m.firstLayer + mediumLayers))
+  {
+    return Status::Error(ErrorCode::InvalidState,
+      "the medium holds layers [" + std::to_string(m.firstLayer) + ", " +
+        std::to_string(m.firstLayer + mediumLayers) + ") but the slab needs [" +
+        std::to_string(storedBegin) + ", " + std::to_string(storedEnd) + ")");
+  }
+  const std::size_t first = empty ? 0 : layer * static_cast<std::size_t>(storedBegin - m.firstLayer);
+  const Status st = CopyMedium(m, first, stored, problem);
+  if (!st)
+    return st;
+  AddSolverLights(scene, problem);
   problem.phaseTable = PhaseTable();
   return Status::Success();
 }

@@ -77,124 +77,100 @@ Scene MakeScene(SceneKind kind, const SceneOptions& o)
   return MakeSceneLayers(kind, o, 0, o.dims[2]);
 }
 
-Scene MakeSceneLayers(SceneKind kind, const SceneOptions& o, int zBegin, int zEnd)
+namespace
 {
-  Scene scene;
-  scene.grid.dims = o.dims;
-  scene.grid.spacing = { { o.spacing, o.spacing, o.spacing } };
-  scene.grid.origin = { { 0.0, 0.0, 0.0 } };
-  const int nx = o.dims[0], ny = o.dims[1], nz = o.dims[2];
-  zBegin = std::max(0, std::min(zBegin, nz));
-  zEnd = std::max(zBegin, std::min(zEnd, nz));
-  const std::size_t n = static_cast<std::size_t>(nx) * ny * (zEnd - zBegin);
-  Medium& m = scene.medium;
-  m.firstLayer = zBegin;
-  m.extinction.assign(n, 0.0f);
-  m.albedo.assign(n, 0.0f);
-  m.anisotropy.assign(n, 0.0f);
-  // normalised coordinates in [0, 1] along each axis
-  auto coord = [&](int i, int len) { return len > 1 ? static_cast<double>(i) / (len - 1) : 0.5; };
-  const double ext[3] = { (nx - 1) * o.spacing, (ny - 1) * o.spacing, (nz - 1) * o.spacing };
+// the medium's coefficients at one point
+struct PointMedium
+{
+  double sigma = 0.0, albedo = 0.0, g = 0.0;
+};
 
-  // layers in parallel: large grids (512^3) are generated in seconds rather than a minute
-  auto fillLayers = [&](int kBegin, int kEnd) {
-  for (int k = kBegin; k < kEnd; ++k)
+// a few overlapping ellipsoidal puffs, eroded by fractal noise; (x, y, z) in [0, 1]
+PointMedium CloudAt(double x, double y, double z, double spacing, int nz)
+{
+  const double puffs[4][4] = { { 0.50, 0.50, 0.45, 0.30 }, { 0.33, 0.45, 0.50, 0.22 },
+    { 0.68, 0.55, 0.52, 0.22 }, { 0.52, 0.40, 0.68, 0.18 } };
+  double shape = 0.0;
+  for (const auto& q : puffs)
   {
-    for (int j = 0; j < ny; ++j)
-    {
-      for (int i = 0; i < nx; ++i)
-      {
-        const std::size_t p = (static_cast<std::size_t>(k - zBegin) * ny + j) * nx + i;
-        const double x = coord(i, nx), y = coord(j, ny), z = coord(k, nz);
-        double sigma = 0.0, albedo = 0.0, g = 0.0;
-        switch (kind)
-        {
-          case SceneKind::Cloud:
-          {
-            // a few overlapping ellipsoidal puffs, eroded by fractal noise
-            const double puffs[4][4] = { { 0.50, 0.50, 0.45, 0.30 }, { 0.33, 0.45, 0.50, 0.22 },
-              { 0.68, 0.55, 0.52, 0.22 }, { 0.52, 0.40, 0.68, 0.18 } };
-            double shape = 0.0;
-            for (const auto& q : puffs)
-            {
-              const double dx = (x - q[0]) / q[3], dy = (y - q[1]) / q[3],
-                           dz = (z - q[2]) / (q[3] * 0.9);
-              shape = std::max(shape, 1.0 - std::sqrt(dx * dx + dy * dy + dz * dz));
-            }
-            const double noise = Fbm(4.0 * x + 1.7, 4.0 * y + 3.1, 3.0 * z + 0.5, 4);
-            const double density = SmoothStep(0.0, 0.35, shape + 0.45 * (noise - 0.5));
-            sigma = 0.35 * density / o.spacing * (64.0 / std::max(1, nz));
-            albedo = 0.97;
-            g = 0.6;
-            break;
-          }
-          case SceneKind::SmokePlume:
-          {
-            const double r0 = 0.06 + 0.25 * z; // spreading with height
-            const double wob = 0.08 * std::sin(7.0 * z + 1.0);
-            const double dx = x - 0.5 - wob, dy = y - 0.5;
-            const double r = std::sqrt(dx * dx + dy * dy);
-            const double noise = Fbm(6.0 * x, 6.0 * y, 5.0 * z - 2.0, 4);
-            const double core = std::exp(-(r * r) / (r0 * r0)) * (1.0 - 0.6 * z);
-            const double density = std::max(0.0, core * (0.6 + 0.8 * noise) - 0.15);
-            sigma = 0.5 * density / o.spacing * (64.0 / std::max(1, nz));
-            albedo = 0.8;
-            g = 0.3;
-            break;
-          }
-          case SceneKind::TissuePhantom:
-          {
-            // layers along z (top = high z): epidermis, dermis, subcutis; coefficients in 1/mm,
-            // near-infrared-like orders of magnitude (not a tissue model to quote)
-            const double depth = 1.0 - z;
-            double mua, mus, gg;
-            if (depth < 0.08)
-            {
-              mua = 0.03; mus = 4.0; gg = 0.8;
-            }
-            else if (depth < 0.45)
-            {
-              mua = 0.015; mus = 2.5; gg = 0.85;
-            }
-            else
-            {
-              mua = 0.008; mus = 1.2; gg = 0.8;
-            }
-            const double dx = x - 0.55, dy = y - 0.5, dz = z - 0.45;
-            if (dx * dx + dy * dy + dz * dz < 0.12 * 0.12)
-            {
-              mua = 0.1; mus = 2.0; gg = 0.85; // absorbing inclusion
-            }
-            sigma = mua + mus; // world units are millimetres (spacing 0.1-0.25 mm suits)
-            albedo = mus / (mua + mus);
-            g = gg;
-            break;
-          }
-          case SceneKind::HomogeneousCube:
-            sigma = o.extinction;
-            albedo = o.albedo;
-            g = o.anisotropy;
-            break;
-        }
-        m.extinction[p] = static_cast<float>(sigma);
-        m.albedo[p] = static_cast<float>(albedo);
-        m.anisotropy[p] = static_cast<float>(g);
-      }
-    }
+    const double dx = (x - q[0]) / q[3], dy = (y - q[1]) / q[3], dz = (z - q[2]) / (q[3] * 0.9);
+    shape = std::max(shape, 1.0 - std::sqrt(dx * dx + dy * dy + dz * dz));
   }
-  };
-  const int layers = zEnd - zBegin;
-  const int threads =
-    std::max(1, std::min(layers, static_cast<int>(std::thread::hardware_concurrency())));
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t)
+  const double noise = Fbm(4.0 * x + 1.7, 4.0 * y + 3.1, 3.0 * z + 0.5, 4);
+  const double density = SmoothStep(0.0, 0.35, shape + 0.45 * (noise - 0.5));
+  PointMedium m;
+  m.sigma = 0.35 * density / spacing * (64.0 / std::max(1, nz));
+  m.albedo = 0.97;
+  m.g = 0.6;
+  return m;
+}
+
+// a wobbling column spreading with height, with noise
+PointMedium SmokeAt(double x, double y, double z, double spacing, int nz)
+{
+  const double r0 = 0.06 + 0.25 * z; // spreading with height
+  const double wob = 0.08 * std::sin(7.0 * z + 1.0);
+  const double dx = x - 0.5 - wob, dy = y - 0.5;
+  const double r = std::sqrt(dx * dx + dy * dy);
+  const double noise = Fbm(6.0 * x, 6.0 * y, 5.0 * z - 2.0, 4);
+  const double core = std::exp(-(r * r) / (r0 * r0)) * (1.0 - 0.6 * z);
+  const double density = std::max(0.0, core * (0.6 + 0.8 * noise) - 0.15);
+  PointMedium m;
+  m.sigma = 0.5 * density / spacing * (64.0 / std::max(1, nz));
+  m.albedo = 0.8;
+  m.g = 0.3;
+  return m;
+}
+
+// layers along z (top = high z): epidermis, dermis, subcutis, and an absorbing inclusion;
+// coefficients in 1/mm, near-infrared-like orders of magnitude (not a tissue model to quote)
+PointMedium TissueAt(double x, double y, double z)
+{
+  const double depth = 1.0 - z;
+  double mua, mus, gg;
+  if (depth < 0.08)
   {
-    pool.emplace_back(fillLayers, zBegin + layers * t / threads, zBegin + layers * (t + 1) / threads);
+    mua = 0.03; mus = 4.0; gg = 0.8;
   }
-  for (std::thread& t : pool)
+  else if (depth < 0.45)
   {
-    t.join();
+    mua = 0.015; mus = 2.5; gg = 0.85;
   }
+  else
+  {
+    mua = 0.008; mus = 1.2; gg = 0.8;
+  }
+  const double dx = x - 0.55, dy = y - 0.5, dz = z - 0.45;
+  if (dx * dx + dy * dy + dz * dz < 0.12 * 0.12)
+  {
+    mua = 0.1; mus = 2.0; gg = 0.85; // absorbing inclusion
+  }
+  PointMedium m;
+  m.sigma = mua + mus; // world units are millimetres (spacing 0.1-0.25 mm suits)
+  m.albedo = mus / (mua + mus);
+  m.g = gg;
+  return m;
+}
+
+PointMedium SceneMediumAt(SceneKind kind, const SceneOptions& o, double x, double y, double z)
+{
+  switch (kind)
+  {
+    case SceneKind::Cloud: return CloudAt(x, y, z, o.spacing, o.dims[2]);
+    case SceneKind::SmokePlume: return SmokeAt(x, y, z, o.spacing, o.dims[2]);
+    case SceneKind::TissuePhantom: return TissueAt(x, y, z);
+    case SceneKind::HomogeneousCube: break;
+  }
+  PointMedium m;
+  m.sigma = o.extinction;
+  m.albedo = o.albedo;
+  m.g = o.anisotropy;
+  return m;
+}
+
+// the scene's light; ext is the grid's extent in world units
+PointLight SceneLight(SceneKind kind, const SceneOptions& o, const double ext[3])
+{
   PointLight light;
   light.power = o.lightPower;
   switch (kind)
@@ -216,7 +192,50 @@ Scene MakeSceneLayers(SceneKind kind, const SceneOptions& o, int zBegin, int zEn
       light.position = { { 0.5 * ext[0], 0.5 * ext[1], 0.5 * ext[2] } };
       break;
   }
-  scene.lights.push_back(light);
+  return light;
+}
+} // namespace
+
+Scene MakeSceneLayers(SceneKind kind, const SceneOptions& o, int zBegin, int zEnd)
+{
+  Scene scene;
+  scene.grid.dims = o.dims;
+  scene.grid.spacing = { { o.spacing, o.spacing, o.spacing } };
+  scene.grid.origin = { { 0.0, 0.0, 0.0 } };
+  const int nx = o.dims[0], ny = o.dims[1], nz = o.dims[2];
+  zBegin = std::max(0, std::min(zBegin, nz));
+  zEnd = std::max(zBegin, std::min(zEnd, nz));
+  const std::size_t n = static_cast<std::size_t>(nx) * ny * (zEnd - zBegin);
+  Medium& m = scene.medium;
+  m.firstLayer = zBegin;
+  m.extinction.assign(n, 0.0f);
+  m.albedo.assign(n, 0.0f);
+  m.anisotropy.assign(n, 0.0f);
+  // normalised coordinates in [0, 1] along each axis
+  auto coord = [&](int i, int len) { return len > 1 ? static_cast<double>(i) / (len - 1) : 0.5; };
+  auto fillLayers = [&](int kBegin, int kEnd) {
+    for (int k = kBegin; k < kEnd; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i)
+        {
+          const std::size_t p = (static_cast<std::size_t>(k - zBegin) * ny + j) * nx + i;
+          const PointMedium v = SceneMediumAt(kind, o, coord(i, nx), coord(j, ny), coord(k, nz));
+          m.extinction[p] = static_cast<float>(v.sigma);
+          m.albedo[p] = static_cast<float>(v.albedo);
+          m.anisotropy[p] = static_cast<float>(v.g);
+        }
+  };
+  // layers in parallel: large grids (512^3) are generated in seconds rather than a minute
+  const int layers = zEnd - zBegin;
+  const int threads =
+    std::max(1, std::min(layers, static_cast<int>(std::thread::hardware_concurrency())));
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t)
+    pool.emplace_back(fillLayers, zBegin + layers * t / threads, zBegin + layers * (t + 1) / threads);
+  for (std::thread& t : pool)
+    t.join();
+  const double ext[3] = { (nx - 1) * o.spacing, (ny - 1) * o.spacing, (nz - 1) * o.spacing };
+  scene.lights.push_back(SceneLight(kind, o, ext));
   return scene;
 }
 

@@ -186,6 +186,64 @@ Slab SlabOf(int rank, int size, int layers)
   return s;
 }
 
+namespace
+{
+// the field the lights are ray marched through, for the whole grid (what the distributed
+// filters gather from all ranks)
+Status WholeMarchField(const Scene& scene, std::vector<float>& march)
+{
+  Problem whole;
+  const Status st = MakeProblem(scene, Slab(), whole);
+  if (st)
+    march = BuildMarchField(whole);
+  return st;
+}
+
+// slab s's backend: the one asked for (CUDA spread over the GPUs when asked), or a failure
+// naming why it is not available
+Status CreateSlabBackend(const SlabRunOptions& opt, int s, int threads, SlabState& state)
+{
+  std::string note;
+  if (opt.backend == BackendKind::CPU)
+    state.backend = CreateCpuBackend(threads);
+  else if (opt.backend == BackendKind::CUDA && opt.spreadOverGpus && CudaDeviceCount() > 0)
+    state.backend = CreateCudaBackendOn(s % CudaDeviceCount(), &note);
+  else
+    state.backend = CreateBackend(opt.backend, &note, threads);
+  if (!state.backend || state.backend->Kind() != opt.backend)
+    return Status::Error(ErrorCode::BackendUnavailable,
+      std::string("backend ") + BackendKindName(opt.backend) + " is not available: " + note);
+  return Status::Success();
+}
+
+// On several slabs: near-light scattering sums the near cells' power over the slabs, and the
+// diffusion guess needs the whole grid, so every slab takes part (rte::ApplyNearLightScattering,
+// ApplyMediaGuess)
+Status FinishInitialApproximationTogether(const SlabRunOptions& opt, const std::vector<float>& march,
+                                          std::vector<SlabState>& states, SlabRunResult& result)
+{
+  const int n = static_cast<int>(states.size());
+  std::vector<Status> statuses(n);
+  std::vector<std::unique_ptr<Communicator>> comms = CreateThreadCommunicators(n);
+  OnEverySlab(n, [&](int s) {
+    const Clock::time_point t0 = Clock::now();
+    statuses[s] = ApplyNearLightScattering(*states[s].backend, states[s].problem, march,
+                                           opt.pipeline.initial, states[s].initial, comms[s].get());
+    result.slabs[s].initialSeconds += Since(t0);
+  });
+  Status st = FirstFailure(statuses);
+  if (!st)
+    return st;
+  OnEverySlab(n, [&](int s) {
+    const Clock::time_point t0 = Clock::now();
+    statuses[s] = ApplyMediaGuess(states[s].problem, opt.pipeline.initial, states[s].initial,
+                                  comms[s].get());
+    result.slabs[s].initialSeconds += Since(t0);
+  });
+  return FirstFailure(statuses);
+}
+} // namespace
+
 Status PrepareSlabs(const Scene& scene, const SlabRunOptions& opt, std::vector<SlabState>& states,
                     SlabRunResult& result)
 {
@@ -206,18 +264,12 @@ Status PrepareSlabs(const Scene& scene, const SlabRunOptions& opt, std::vector<S
   result.slabs.resize(n);
   result.backendDescriptions.resize(n);
 
-  // the field the lights are ray marched through, for the whole grid (what the distributed
-  // filters gather from all ranks)
   const Clock::time_point tm = Clock::now();
   std::vector<float> march;
+  st = WholeMarchField(scene, march);
+  if (!st)
   {
-    Problem whole;
-    st = MakeProblem(scene, Slab(), whole);
-    if (!st)
-    {
-      return st;
-    }
-    march = BuildMarchField(whole);
+    return st;
   }
   result.marchFieldSeconds = Since(tm);
 
@@ -232,58 +284,23 @@ Status PrepareSlabs(const Scene& scene, const SlabRunOptions& opt, std::vector<S
     const Clock::time_point t0 = Clock::now();
     Status& out = statuses[s];
     out = MakeProblem(scene, SlabOf(s, n, scene.grid.dims[2]), state.problem);
+    if (out)
+      out = CreateSlabBackend(opt, s, threads, state);
     if (!out)
       return;
-    std::string note;
-    if (opt.backend == BackendKind::CPU)
-      state.backend = CreateCpuBackend(threads);
-    else if (opt.backend == BackendKind::CUDA && opt.spreadOverGpus && CudaDeviceCount() > 0)
-      state.backend = CreateCudaBackendOn(s % CudaDeviceCount(), &note);
-    else
-      state.backend = CreateBackend(opt.backend, &note, threads);
-    if (!state.backend || state.backend->Kind() != opt.backend)
-    {
-      out = Status::Error(ErrorCode::BackendUnavailable,
-        std::string("backend ") + BackendKindName(opt.backend) + " is not available: " + note);
-      return;
-    }
     result.backendDescriptions[s] = state.backend->Description();
     out = RunInitialApproximation(*state.backend, state.problem, march, opt.pipeline.initial,
       state.initial);
     result.slabs[s].initialSeconds = Since(t0);
   });
   st = FirstFailure(statuses);
+  if (st && n > 1)
+  {
+    st = FinishInitialApproximationTogether(opt, march, states, result);
+  }
   if (!st)
   {
     return st;
-  }
-  if (n > 1)
-  {
-    // near-light scattering sums the near cells' power over the slabs, and the diffusion guess
-    // needs the whole grid: every slab takes part (rte::ApplyNearLightScattering, ApplyMediaGuess)
-    std::vector<std::unique_ptr<Communicator>> comms = CreateThreadCommunicators(n);
-    OnEverySlab(n, [&](int s) {
-      const Clock::time_point t0 = Clock::now();
-      statuses[s] = ApplyNearLightScattering(*states[s].backend, states[s].problem, march,
-                                             opt.pipeline.initial, states[s].initial, comms[s].get());
-      result.slabs[s].initialSeconds += Since(t0);
-    });
-    st = FirstFailure(statuses);
-    if (!st)
-    {
-      return st;
-    }
-    OnEverySlab(n, [&](int s) {
-      const Clock::time_point t0 = Clock::now();
-      statuses[s] = ApplyMediaGuess(states[s].problem, opt.pipeline.initial, states[s].initial,
-                                    comms[s].get());
-      result.slabs[s].initialSeconds += Since(t0);
-    });
-    st = FirstFailure(statuses);
-    if (!st)
-    {
-      return st;
-    }
   }
   const std::size_t total = scene.grid.PointCount();
   result.directFluence.assign(total, 0.0f);

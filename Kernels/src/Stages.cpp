@@ -283,26 +283,17 @@ namespace
 // lights and takes the virtual lights' collisions (the second collisions); their uncollided
 // light is the near-light fluence (cell averages, collided power / (sigma_t V)). On a slab the
 // near cells' power is summed over the ranks through `communicator` (ApplyNearLightScattering).
-Status NearLightScattering(Backend& backend, const Problem& problem,
-                           const std::vector<float>& marchField,
-                           const InitialApproximationOptions& run, int cells,
-                           Communicator* communicator, InitialApproximationResult& result,
-                           std::vector<double>& scattered)
+// Each light's box of near cells (global indices, inclusive) and the boxes' offsets in one
+// list of cells (light, then cell)
+void NearCellBoxes(const Problem& problem, int cells, std::vector<std::array<int, 6>>& boxes,
+                   std::vector<std::size_t>& offset)
 {
   const RteLattice& lat = problem.lattice;
-  const std::size_t n = problem.StoredPoints();
   const int numLights = static_cast<int>(problem.lights.size());
-  std::vector<std::vector<double>> collided(static_cast<std::size_t>(numLights));
-  for (int l = 0; l < numLights; ++l)
-    collided[l] = CollidedPower(problem, result.opticalDepth, l).power;
-  const std::vector<char> scatters = ScatteringCells(problem);
-  // Each light's box of near cells (global indices). A slab sums the scattered power of the
-  // cells it owns; the sums over the ranks give every rank the same virtual lights, in the same
-  // order (light, then cell).
   const double reach = cells + 0.5 + 1e-6; // grid steps
   const int dims[3] = { lat.nx, lat.ny, problem.grid.dims[2] };
-  std::vector<std::array<int, 6>> boxes(static_cast<std::size_t>(numLights));
-  std::vector<std::size_t> offset(static_cast<std::size_t>(numLights) + 1, 0);
+  boxes.assign(static_cast<std::size_t>(numLights), std::array<int, 6>{});
+  offset.assign(static_cast<std::size_t>(numLights) + 1, 0);
   for (int l = 0; l < numLights; ++l)
   {
     const RteLight& light = problem.lights[l];
@@ -317,7 +308,18 @@ Status NearLightScattering(Backend& backend, const Problem& problem,
     }
     offset[l + 1] = offset[l] + count;
   }
-  // per near cell: its scattered power, then the total scattered power of all cells
+}
+
+// Per near cell its scattered power (the cells this slab owns), then the total scattered power
+// of all cells; the near cells' collisions are taken out of `collided` (ghost copies too)
+std::vector<double> TakeNearCellPower(const Problem& problem,
+                                      const std::vector<std::array<int, 6>>& boxes,
+                                      const std::vector<std::size_t>& offset,
+                                      std::vector<std::vector<double>>& collided)
+{
+  const RteLattice& lat = problem.lattice;
+  const int numLights = static_cast<int>(problem.lights.size());
+  const std::vector<char> scatters = ScatteringCells(problem);
   std::vector<double> sums(offset[numLights] + 1, 0.0);
   const int ownedBegin = lat.kGlobal + lat.kBegin, ownedEnd = lat.kGlobal + lat.kEnd;
   for (int l = 0; l < numLights; ++l)
@@ -344,15 +346,22 @@ Status NearLightScattering(Backend& backend, const Problem& problem,
             continue;
           if (kg >= ownedBegin && kg < ownedEnd)
             sums[b] = sp;
-          collided[l][p] = 0.0; // its scattering is the virtual light's (ghost copies too)
+          collided[l][p] = 0.0; // its scattering is the virtual light's
         }
   }
-  if (communicator && communicator->Size() > 1 &&
-      !communicator->AllReduceSum(sums.data(), static_cast<int>(sums.size())))
-    return Status::Error(ErrorCode::CommunicationError, "near-light scattering: summing the near cells' power failed");
+  return sums;
+}
+
+// One virtual point light per near cell with scattered power, at the cell's centre; `moved` is
+// the power they carry
+std::vector<RteLight> MakeVirtualLights(const RteLattice& lat,
+                                        const std::vector<std::array<int, 6>>& boxes,
+                                        const std::vector<std::size_t>& offset,
+                                        const std::vector<double>& sums, double& moved)
+{
   std::vector<RteLight> virtuals;
-  double moved = 0.0;
-  for (int l = 0; l < numLights; ++l)
+  moved = 0.0;
+  for (std::size_t l = 0; l < boxes.size(); ++l)
   {
     const std::array<int, 6>& box = boxes[l];
     std::size_t b = offset[l];
@@ -371,10 +380,21 @@ Status NearLightScattering(Backend& backend, const Problem& problem,
           virtuals.push_back(vl);
         }
   }
+  return virtuals;
+}
+
+// The virtual lights' direct light, marched by the backend a few at a time (the optical depths
+// take a value per light and point): their collisions join `lights` and `sources`, their
+// uncollided light the near-light fluence
+Status MarchVirtualLights(Backend& backend, const Problem& problem,
+                          const std::vector<float>& marchField,
+                          const InitialApproximationOptions& run,
+                          const std::vector<RteLight>& virtuals, InitialApproximationResult& result,
+                          std::vector<RteLight>& lights, std::vector<std::vector<double>>& sources)
+{
+  const RteLattice& lat = problem.lattice;
+  const std::size_t n = problem.StoredPoints();
   result.nearLightFluence.assign(n, 0.0f);
-  std::vector<RteLight> lights(problem.lights);
-  std::vector<std::vector<double>> sources(collided);
-  // march the virtual lights a few at a time (the optical depths take a value per light and point)
   const std::size_t batch = 4;
   const double volume = static_cast<double>(lat.sx) * lat.sy * lat.sz;
   for (std::size_t b0 = 0; b0 < virtuals.size(); b0 += batch)
@@ -405,6 +425,36 @@ Status NearLightScattering(Backend& backend, const Problem& problem,
       if (!(problem.extinction[p] > 0.0f))
         result.nearLightFluence[p] += vr.directFluence[p];
   }
+  return Status::Success();
+}
+
+Status NearLightScattering(Backend& backend, const Problem& problem,
+                           const std::vector<float>& marchField,
+                           const InitialApproximationOptions& run, int cells,
+                           Communicator* communicator, InitialApproximationResult& result,
+                           std::vector<double>& scattered)
+{
+  const int numLights = static_cast<int>(problem.lights.size());
+  std::vector<std::vector<double>> collided(static_cast<std::size_t>(numLights));
+  for (int l = 0; l < numLights; ++l)
+    collided[l] = CollidedPower(problem, result.opticalDepth, l).power;
+  // A slab sums the scattered power of the near cells it owns; the sums over the ranks give
+  // every rank the same virtual lights, in the same order (light, then cell).
+  std::vector<std::array<int, 6>> boxes;
+  std::vector<std::size_t> offset;
+  NearCellBoxes(problem, cells, boxes, offset);
+  std::vector<double> sums = TakeNearCellPower(problem, boxes, offset, collided);
+  if (communicator && communicator->Size() > 1 &&
+      !communicator->AllReduceSum(sums.data(), static_cast<int>(sums.size())))
+    return Status::Error(ErrorCode::CommunicationError, "near-light scattering: summing the near cells' power failed");
+  double moved = 0.0;
+  const std::vector<RteLight> virtuals = MakeVirtualLights(problem.lattice, boxes, offset, sums, moved);
+  std::vector<RteLight> lights(problem.lights);
+  std::vector<std::vector<double>> sources(collided);
+  const Status st =
+    MarchVirtualLights(backend, problem, marchField, run, virtuals, result, lights, sources);
+  if (!st)
+    return st;
   BuildCollidedSource(problem, lights, sources, result.source, &scattered);
   result.nearLightVirtualLights = static_cast<int>(virtuals.size());
   result.nearLightScatteredFraction = sums.back() > 0.0 ? moved / sums.back() : 0.0;
@@ -1121,6 +1171,140 @@ private:
   }
 
   // ---------------------------------------------------------------- the loop
+  enum class LoopStep
+  {
+    Continue, // sweep on
+    Break,    // the run ends normally (converged, zero solution, time limit)
+    Return    // the run ends with the status `exit`
+  };
+
+  // The sweep of iteration `it`, with the synthetic correction around it where it applies
+  // (a failed sweep is carried in `st`); false when the run must end here with `exit`.
+  bool SweepWithAcceleration(int it, bool wantResidual, ResidualNorms& norms,
+                             ConvergenceRecord& rec, Status& st, Status& exit)
+  {
+    IterationReport& report = this->Report;
+    const IterationOptions& options = this->O;
+    // accelerated: every sweep on one rank, the last sweep before each halo exchange on slabs
+    // (and only while the residual is above the float precision floor of the correction,
+    // kSyntheticResidualFloor: below it plain sweeps go on)
+    const bool accelerateHere = this->Accel && (!this->Distributed || it % options.haloExchangePeriod == 0) &&
+      (report.history.empty() || report.history.back().residual > kSyntheticResidualFloor);
+    if (st && accelerateHere && !this->HaveMeanBefore)
+    {
+      const Clock::time_point ta = Clock::now();
+      st = this->Synthetic ? this->Synthetic->Snapshot() : this->Session->MeanRadiance(this->MeanBefore);
+      report.accelerationSeconds += Since(ta);
+    }
+    if (st)
+      st = this->Session->Iterate(1, wantResidual ? &norms : nullptr);
+    this->HaveMeanBefore = false;
+    if (accelerateHere)
+    {
+      const Status sa = this->Accelerate(!st.Ok());
+      if (!sa && st && this->Synthetic)
+      {
+        // the device-side correction failed (one rank): the radiance is the sweep's (the
+        // correction is added last), so plain sweeps go on, and the note says why
+        this->Accel.reset();
+        this->Synthetic = nullptr;
+        report.accelerationTurnedOffAt = it;
+        report.accelerationNote += "; the device-side correction failed at iteration " +
+          std::to_string(it) + " (" + sa.message + "): turned off, plain sweeps go on";
+      }
+      else if (!sa)
+      {
+        report.reason = StopReason::Failed;
+        exit = this->Stop(st ? sa : st); // every rank leaves here; a rank whose sweep failed says why
+        return false;
+      }
+      else
+        rec.accelerated = true;
+    }
+    return true;
+  }
+
+  // The reduction at iteration `it` and the stopping tests; `rec` goes into the history.
+  LoopStep ReduceAndTest(int it, const ResidualNorms& norms, ConvergenceRecord& rec,
+                         bool abortHere, bool failedHere, bool outOfTime, const Status& st,
+                         Status& exit)
+  {
+    IterationReport& report = this->Report;
+    const IterationOptions& options = this->O;
+    // One reduction carries the residual norms, the abort flag, the failure flag and the time
+    // flag, so that every rank stops at the same iteration.
+    double sums[5] = { norms.change, norms.magnitude, abortHere ? 1.0 : 0.0, failedHere ? 1.0 : 0.0,
+      outOfTime ? 1.0 : 0.0 };
+    if (this->Distributed)
+    {
+      const Clock::time_point tc = Clock::now();
+      if (!this->Comm->AllReduceSum(sums, 5))
+      {
+        exit = this->Stop(Status::Error(ErrorCode::CommunicationError, "the residual reduction failed"));
+        return LoopStep::Return;
+      }
+      report.communicationSeconds += Since(tc);
+    }
+    if (sums[3] > 0.0)
+    {
+      report.reason = StopReason::Failed;
+      report.seconds = Since(this->T0);
+      exit = !st ? this->Stop(st)
+                 : this->Stop(Status::Error(ErrorCode::CommunicationError, "FCCIteration failed on another rank at "
+                     "iteration " + std::to_string(it) + " (see that rank's message)"));
+      return LoopStep::Return;
+    }
+    if (sums[2] > 0.0)
+    {
+      report.reason = StopReason::Aborted;
+      report.seconds = Since(this->T0);
+      exit = this->Stop(Status::Error(ErrorCode::Aborted, "FCCIteration aborted at iteration " +
+          std::to_string(it)));
+      return LoopStep::Return;
+    }
+    rec.change = sums[0];
+    rec.mediaFluenceSum = RTE_DIR_WEIGHT * sums[1];
+    rec.residual = sums[1] > 0.0 ? sums[0] / sums[1] : 0.0;
+    rec.seconds = Since(this->T0);
+    this->EstimateError(rec);
+    report.history.push_back(rec);
+    report.residual = rec.residual;
+    if (this->Accel && rec.accelerated)
+      this->Safeguard(it);
+    if (sums[1] == 0.0)
+    {
+      report.reason = StopReason::ZeroSolution;
+      return LoopStep::Break;
+    }
+    if (options.tolerance > 0.0 && rec.residual <= options.tolerance)
+    {
+      bool converged = true;
+      if (options.stoppingTest == StoppingTest::Decades)
+      {
+        // collective: every rank sees the same global residual, so all get here together
+        const Status sd = this->CheckDecades(it, report.history.back(), converged);
+        if (!sd)
+        {
+          report.reason = StopReason::Failed;
+          report.seconds = Since(this->T0);
+          exit = this->Stop(sd);
+          return LoopStep::Return;
+        }
+      }
+      if (converged)
+      {
+        report.reason = StopReason::Converged;
+        return LoopStep::Break;
+      }
+    }
+    if (sums[4] > 0.0)
+    {
+      report.reason = StopReason::TimeLimit;
+      return LoopStep::Break;
+    }
+    return LoopStep::Continue;
+  }
+
   // Sweeps until a stop; `Stopped` is set when the run ends with an error or an abort (no
   // download then), and `st` carries a failure of this rank that the others learn of at the
   // next reduction.
@@ -1145,41 +1329,9 @@ private:
                                              : options.residualInterval;
       const bool wantResidual = (it % interval == 0) || it == options.maxIterations;
       ResidualNorms norms;
-      // accelerated: every sweep on one rank, the last sweep before each halo exchange on slabs
-      // (and only while the residual is above the float precision floor of the correction,
-      // kSyntheticResidualFloor: below it plain sweeps go on)
-      const bool accelerateHere = this->Accel && (!this->Distributed || it % options.haloExchangePeriod == 0) &&
-        (report.history.empty() || report.history.back().residual > kSyntheticResidualFloor);
-      if (st && accelerateHere && !this->HaveMeanBefore)
-      {
-        const Clock::time_point ta = Clock::now();
-        st = this->Synthetic ? this->Synthetic->Snapshot() : this->Session->MeanRadiance(this->MeanBefore);
-        report.accelerationSeconds += Since(ta);
-      }
-      if (st)
-        st = this->Session->Iterate(1, wantResidual ? &norms : nullptr);
-      this->HaveMeanBefore = false;
-      if (accelerateHere)
-      {
-        const Status sa = this->Accelerate(!st.Ok());
-        if (!sa && st && this->Synthetic)
-        {
-          // the device-side correction failed (one rank): the radiance is the sweep's (the
-          // correction is added last), so plain sweeps go on, and the note says why
-          this->Accel.reset();
-          this->Synthetic = nullptr;
-          report.accelerationTurnedOffAt = it;
-          report.accelerationNote += "; the device-side correction failed at iteration " +
-            std::to_string(it) + " (" + sa.message + "): turned off, plain sweeps go on";
-        }
-        else if (!sa)
-        {
-          report.reason = StopReason::Failed;
-          return this->Stop(st ? sa : st); // every rank leaves here; a rank whose sweep failed says why
-        }
-        else
-          rec.accelerated = true;
-      }
+      Status exit;
+      if (!this->SweepWithAcceleration(it, wantResidual, norms, rec, st, exit))
+        return exit;
       // A failed sweep or exchange is carried to the next residual reduction (at most
       // max(ResidualInterval, HaloExchangePeriod) - 1 sweeps later; until then the other ranks
       // sweep on and this one only takes part in the exchanges).
@@ -1190,72 +1342,12 @@ private:
         !this->Progress(static_cast<double>(it) / options.maxIterations);
       if (!wantResidual)
         continue;
-      // One reduction carries the residual norms, the abort flag, the failure flag and the time
-      // flag, so that every rank stops at the same iteration.
-      double sums[5] = { norms.change, norms.magnitude, abortHere ? 1.0 : 0.0, failedHere ? 1.0 : 0.0,
-        outOfTime ? 1.0 : 0.0 };
-      if (this->Distributed)
-      {
-        const Clock::time_point tc = Clock::now();
-        if (!this->Comm->AllReduceSum(sums, 5))
-          return this->Stop(Status::Error(ErrorCode::CommunicationError, "the residual reduction failed"));
-        report.communicationSeconds += Since(tc);
-      }
-      if (sums[3] > 0.0)
-      {
-        report.reason = StopReason::Failed;
-        report.seconds = Since(this->T0);
-        if (!st)
-          return this->Stop(st);
-        return this->Stop(Status::Error(ErrorCode::CommunicationError, "FCCIteration failed on another rank at "
-            "iteration " + std::to_string(it) + " (see that rank's message)"));
-      }
-      if (sums[2] > 0.0)
-      {
-        report.reason = StopReason::Aborted;
-        report.seconds = Since(this->T0);
-        return this->Stop(Status::Error(ErrorCode::Aborted, "FCCIteration aborted at iteration " +
-            std::to_string(it)));
-      }
-      rec.change = sums[0];
-      rec.mediaFluenceSum = RTE_DIR_WEIGHT * sums[1];
-      rec.residual = sums[1] > 0.0 ? sums[0] / sums[1] : 0.0;
-      rec.seconds = Since(this->T0);
-      this->EstimateError(rec);
-      report.history.push_back(rec);
-      report.residual = rec.residual;
-      if (this->Accel && rec.accelerated)
-        this->Safeguard(it);
-      if (sums[1] == 0.0)
-      {
-        report.reason = StopReason::ZeroSolution;
+      const LoopStep step =
+        this->ReduceAndTest(it, norms, rec, abortHere, failedHere, outOfTime, st, exit);
+      if (step == LoopStep::Return)
+        return exit;
+      if (step == LoopStep::Break)
         break;
-      }
-      if (options.tolerance > 0.0 && rec.residual <= options.tolerance)
-      {
-        bool converged = true;
-        if (options.stoppingTest == StoppingTest::Decades)
-        {
-          // collective: every rank sees the same global residual, so all get here together
-          const Status sd = this->CheckDecades(it, report.history.back(), converged);
-          if (!sd)
-          {
-            report.reason = StopReason::Failed;
-            report.seconds = Since(this->T0);
-            return this->Stop(sd);
-          }
-        }
-        if (converged)
-        {
-          report.reason = StopReason::Converged;
-          break;
-        }
-      }
-      if (sums[4] > 0.0)
-      {
-        report.reason = StopReason::TimeLimit;
-        break;
-      }
     }
     return st;
   }

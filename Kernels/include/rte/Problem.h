@@ -9,6 +9,7 @@
 #include "rte/Physics.h"
 #include "rte/Status.h"
 
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -30,6 +31,11 @@ struct GridGeometry
   {
     return static_cast<std::size_t>(dims[0]) * static_cast<std::size_t>(dims[1]) *
       static_cast<std::size_t>(dims[2]);
+  }
+  // the smallest of the three spacings: the solver's unit of length
+  double SmallestSpacing() const
+  {
+    return std::min(spacing[0], std::min(spacing[1], spacing[2]));
   }
 };
 

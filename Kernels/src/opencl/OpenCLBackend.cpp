@@ -83,12 +83,21 @@ public:
 
   bool Init(std::string* why)
   {
+    cl_device_id chosen = ChooseDevice(why);
+    return chosen && this->DescribeDevice(chosen) && this->CreateQueue(why) &&
+      this->BuildProgram(why) && this->CreateKernels(why);
+  }
+
+private:
+  // RTE_OPENCL_DEVICE's device (a part of its name), else the first GPU, else the first device
+  static cl_device_id ChooseDevice(std::string* why)
+  {
     cl_uint np = 0;
     cl_int e = clGetPlatformIDs(0, nullptr, &np);
     if (e != CL_SUCCESS || np == 0)
     {
       *why = "no OpenCL platform found (" + ClError(e) + ")";
-      return false;
+      return nullptr;
     }
     std::vector<cl_platform_id> platforms(np);
     clGetPlatformIDs(np, platforms.data(), nullptr);
@@ -122,11 +131,13 @@ public:
     if (!chosen)
       chosen = (want && *want) ? nullptr : firstAny;
     if (!chosen)
-    {
       *why = want && *want ? std::string("no OpenCL device matches RTE_OPENCL_DEVICE=") + want
                            : "no OpenCL device found";
-      return false;
-    }
+    return chosen;
+  }
+
+  bool DescribeDevice(cl_device_id chosen)
+  {
     this->Device = chosen;
     char name[256] = { 0 };
     clGetDeviceInfo(chosen, CL_DEVICE_NAME, sizeof(name) - 1, name, nullptr);
@@ -136,18 +147,31 @@ public:
     this->IsCpu = (chosenType & CL_DEVICE_TYPE_CPU) != 0;
     clGetDeviceInfo(chosen, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof(cl_ulong), &this->GlobalMemory, nullptr);
     clGetDeviceInfo(chosen, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof(cl_ulong), &this->MaxAllocation, nullptr);
-    this->Context = clCreateContext(nullptr, 1, &chosen, nullptr, nullptr, &e);
+    return true;
+  }
+
+  bool CreateQueue(std::string* why)
+  {
+    cl_int e = CL_SUCCESS;
+    this->Context = clCreateContext(nullptr, 1, &this->Device, nullptr, nullptr, &e);
     if (e != CL_SUCCESS)
     {
       *why = "clCreateContext failed: " + ClError(e);
       return false;
     }
-    this->Queue = clCreateCommandQueue(this->Context, chosen, 0, &e);
+    this->Queue = clCreateCommandQueue(this->Context, this->Device, 0, &e);
     if (e != CL_SUCCESS)
     {
       *why = "clCreateCommandQueue failed: " + ClError(e);
       return false;
     }
+    return true;
+  }
+
+  // the program from the one physics source, built for this device (its build log on failure)
+  bool BuildProgram(std::string* why)
+  {
+    cl_int e = CL_SUCCESS;
     const char* src = kOpenCLProgramSource;
     this->Program = clCreateProgramWithSource(this->Context, 1, &src, nullptr, &e);
     if (e != CL_SUCCESS)
@@ -160,7 +184,7 @@ public:
     // a light 1e6 spacings away differed by 1.2% on NVIDIA's OpenCL without this).
     std::string buildOptions = "-cl-std=CL1.2";
     cl_device_fp_config fp = 0;
-    clGetDeviceInfo(chosen, CL_DEVICE_SINGLE_FP_CONFIG, sizeof(fp), &fp, nullptr);
+    clGetDeviceInfo(this->Device, CL_DEVICE_SINGLE_FP_CONFIG, sizeof(fp), &fp, nullptr);
     if (fp & CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT)
     {
       buildOptions += " -cl-fp32-correctly-rounded-divide-sqrt";
@@ -168,23 +192,30 @@ public:
     // the residual's work-group sums in double where the device has it (as the CPU and CUDA
     // backends sum in double); float sums otherwise
     cl_device_fp_config fp64 = 0;
-    clGetDeviceInfo(chosen, CL_DEVICE_DOUBLE_FP_CONFIG, sizeof(fp64), &fp64, nullptr);
+    clGetDeviceInfo(this->Device, CL_DEVICE_DOUBLE_FP_CONFIG, sizeof(fp64), &fp64, nullptr);
     this->ResidualFp64 = fp64 != 0;
     if (this->ResidualFp64)
     {
       buildOptions += " -DRTE_RESIDUAL_FP64";
     }
-    e = clBuildProgram(this->Program, 1, &chosen, buildOptions.c_str(), nullptr, nullptr);
+    e = clBuildProgram(this->Program, 1, &this->Device, buildOptions.c_str(), nullptr, nullptr);
     if (e != CL_SUCCESS)
     {
       std::size_t len = 0;
-      clGetProgramBuildInfo(this->Program, chosen, CL_PROGRAM_BUILD_LOG, 0, nullptr, &len);
+      clGetProgramBuildInfo(this->Program, this->Device, CL_PROGRAM_BUILD_LOG, 0, nullptr, &len);
       std::string log(len, '\0');
-      clGetProgramBuildInfo(this->Program, chosen, CL_PROGRAM_BUILD_LOG, len, &log[0], nullptr);
+      clGetProgramBuildInfo(this->Program, this->Device, CL_PROGRAM_BUILD_LOG, len, &log[0], nullptr);
       *why = "the OpenCL program did not build on " + this->Name + ": " + ClError(e) + "\n" +
         log.substr(0, 4000);
       return false;
     }
+    return true;
+  }
+
+  // the stage kernels, and the sweep's work-group size (a power of two, at most 256)
+  bool CreateKernels(std::string* why)
+  {
+    cl_int e = CL_SUCCESS;
     this->Initial = clCreateKernel(this->Program, "rteInitialApproximationKernel", &e);
     if (e == CL_SUCCESS)
       this->Propagate = clCreateKernel(this->Program, "rtePropagateKernel", &e);
@@ -200,13 +231,14 @@ public:
       return false;
     }
     std::size_t wg = 256;
-    clGetKernelWorkGroupInfo(this->Iterate, chosen, CL_KERNEL_WORK_GROUP_SIZE, sizeof(wg), &wg, nullptr);
+    clGetKernelWorkGroupInfo(this->Iterate, this->Device, CL_KERNEL_WORK_GROUP_SIZE, sizeof(wg), &wg, nullptr);
     this->GroupSize = 1;
     while (this->GroupSize * 2 <= std::min<std::size_t>(wg, 256))
       this->GroupSize *= 2;
     return true;
   }
 
+public:
   Status Alloc(Buffer& b, std::size_t bytes, const void* host, const char* what)
   {
     b.Release();
