@@ -2,6 +2,7 @@
 # VTK only (no ParaView): ParaView's IceT compositing comes in through vtkRTEImageCompositor.h
 # from the plugin's Compositing module.
 set(classes
+  vtkRTEStageFilter
   vtkRTEInitialApproximation
   vtkRTEFCCIteration
   vtkRTEVolumeRender

@@ -65,12 +65,6 @@ vtkRTEFCCIteration::~vtkRTEFCCIteration()
   delete this->Previous;
 }
 
-int vtkRTEFCCIteration::FillInputPortInformation(int, vtkInformation* info)
-{
-  info->Set(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkImageData");
-  return 1;
-}
-
 int vtkRTEFCCIteration::FillOutputPortInformation(int port, vtkInformation* info)
 {
   info->Set(vtkDataObject::DATA_TYPE_NAME(), port == 0 ? "vtkImageData" : "vtkTable");
@@ -83,15 +77,6 @@ int vtkRTEFCCIteration::RequestInformation(
   // the image's extent passes through; the table needs none
   rtevtk::PassLatticeAssociation(
     inputVector[0]->GetInformationObject(0), outputVector->GetInformationObject(0));
-  return 1;
-}
-
-int vtkRTEFCCIteration::RequestUpdateExtent(
-  vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
-{
-  vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
-  rtevtk::RequestLatticeSlab(request, 
-    inInfo, outputVector->GetInformationObject(0), rtevtk::InputLatticeAssociation(inInfo));
   return 1;
 }
 
@@ -528,20 +513,18 @@ struct vtkRTEFCCIteration::Run
   }
 };
 
-int vtkRTEFCCIteration::RequestData(
-  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+int vtkRTEFCCIteration::ExecuteStage(vtkImageData* input, vtkImageData* output,
+  vtkInformationVector** inputVector, vtkInformationVector* outputVector)
 {
-  const rtevtk::InterruptScope interrupt; // Ctrl-C stops this stage (vtkRTEAdapter.h)
-  Run run{ this, vtkImageData::GetData(inputVector[0]), vtkImageData::GetData(outputVector, 0),
-    vtkTable::GetData(outputVector, 1), inputVector, outputVector };
-  if (!run.Input || !run.Output || !run.Table)
+  Run run{ this, input, output, vtkTable::GetData(outputVector, 1), inputVector, outputVector };
+  if (!run.Table)
   {
-    vtkErrorMacro("FCCIteration needs image data (vtkImageData) as input.");
+    vtkErrorMacro("FCCIteration's second output must be a vtkTable.");
     return 0;
   }
   run.Output->ShallowCopy(run.Input);
   bool ok = run.ReadLimits() && run.ReadSolution();
-  if (!rtevtk::AgreeOrReportInputError(this, run.Slab.parallel, ok, run.Message))
+  if (!this->InputsAgree(run.Slab.parallel, ok, run.Message))
   {
     run.Output->Initialize();
     return 0;
@@ -550,11 +533,9 @@ int vtkRTEFCCIteration::RequestData(
   run.ReadOptionsAndEffects();
   run.ChooseStart();
   const rte::Status st = run.Solve();
-  ok = st.Ok();
-  if (!rtevtk::AgreeAll(run.Slab.parallel, ok))
+  if (!this->ResultsAgree(run.Slab.parallel, st.Ok(), st.message,
+        st.code == rte::ErrorCode::CommunicationError))
   {
-    vtkErrorMacro(<< rtevtk::FailureMessage(run.Slab.parallel, ok, st.message,
-                    st.code == rte::ErrorCode::CommunicationError));
     run.Output->Initialize();
     this->Previous->valid = false;
     return 0;
@@ -564,8 +545,6 @@ int vtkRTEFCCIteration::RequestData(
   run.WriteRunFieldData();
   run.WriteEnergyBalance();
   run.WriteConvergenceTable();
-  rtevtk::ClearReport(this);
-  this->UpdateProgress(1.0);
   return 1;
 }
 

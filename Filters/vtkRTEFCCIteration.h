@@ -17,13 +17,13 @@
 #define vtkRTEFCCIteration_h
 
 #include "RadiativeTransferFiltersModule.h"
-#include "vtkImageAlgorithm.h"
+#include "vtkRTEStageFilter.h"
 
-class RADIATIVETRANSFERFILTERS_EXPORT vtkRTEFCCIteration : public vtkImageAlgorithm
+class RADIATIVETRANSFERFILTERS_EXPORT vtkRTEFCCIteration : public vtkRTEStageFilter
 {
 public:
   static vtkRTEFCCIteration* New();
-  vtkTypeMacro(vtkRTEFCCIteration, vtkImageAlgorithm);
+  vtkTypeMacro(vtkRTEFCCIteration, vtkRTEStageFilter);
   void PrintSelf(ostream& os, vtkIndent indent) override;
 
   ///@{
@@ -112,11 +112,11 @@ protected:
   vtkRTEFCCIteration();
   ~vtkRTEFCCIteration() override;
 
-  int FillInputPortInformation(int port, vtkInformation* info) override;
   int FillOutputPortInformation(int port, vtkInformation* info) override;
   int RequestInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
-  int RequestUpdateExtent(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
-  int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+  const char* GetStageName() const override { return "FCCIteration"; }
+  int ExecuteStage(vtkImageData* input, vtkImageData* output, vtkInformationVector** inputVector,
+    vtkInformationVector* outputVector) override;
 
   int NumberOfIterations = 200;
   double Tolerance = 1.0e-4;
@@ -132,7 +132,7 @@ protected:
 
 private:
   struct Cache;
-  struct Run; // RequestData's steps (vtkRTEFCCIteration.cxx)
+  struct Run; // ExecuteStage's steps (vtkRTEFCCIteration.cxx)
   Cache* Previous;
   vtkRTEFCCIteration(const vtkRTEFCCIteration&) = delete;
   void operator=(const vtkRTEFCCIteration&) = delete;

@@ -68,12 +68,6 @@ int vtkRTEInitialApproximation::GetNumberOfAdditionalLights() const
   return static_cast<int>(this->AdditionalLights.size() / 4);
 }
 
-int vtkRTEInitialApproximation::FillInputPortInformation(int, vtkInformation* info)
-{
-  info->Set(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkImageData");
-  return 1;
-}
-
 namespace
 {
 rtevtk::Association SelectedAssociation(vtkAlgorithm* algorithm)
@@ -193,8 +187,7 @@ void vtkRTEInitialApproximation::AddLights(rte::Scene& scene)
   }
 }
 
-bool vtkRTEInitialApproximation::BuildScene(vtkImageData* input, vtkInformationVector** inputVector,
-  const int wholeExtent[6], rte::Scene& scene, int& association, std::string& message)
+bool vtkRTEInitialApproximation::CheckSceneProperties(std::string& message) const
 {
   if (this->AdditionalLightsValueCount >= 0 && this->AdditionalLightsValueCount % 4 != 0)
   {
@@ -215,6 +208,97 @@ bool vtkRTEInitialApproximation::BuildScene(vtkImageData* input, vtkInformationV
     message = "DensityScale is " + rtevtk::Num(this->DensityScale) + ": it must be finite and >= 0";
     return false;
   }
+  if (!this->UseAlbedoArray && !(this->Albedo >= 0.0 && this->Albedo <= 1.0))
+  {
+    message = "Albedo is " + rtevtk::Num(this->Albedo) + ": it must be in [0, 1]";
+    return false;
+  }
+  if (!this->UseAnisotropyArray && !(std::fabs(this->Anisotropy) < 1.0))
+  {
+    message = "Anisotropy is " + rtevtk::Num(this->Anisotropy) + ": it must satisfy |g| < 1";
+    return false;
+  }
+  return true;
+}
+
+vtkDataArray* vtkRTEInitialApproximation::FindExtinctionArray(
+  vtkImageData* input, int& association, std::string& message)
+{
+  vtkDataArray* extinction = this->GetInputArrayToProcess(0, input, association);
+  if (!extinction && !SelectsByName(this, 0))
+  {
+    // nothing selected (a script that made the filter before its input was updated): the
+    // conventional names
+    extinction = rtevtk::FindArrayByName(input, { "Extinction", "SigmaT", "sigma_t" }, association);
+  }
+  if (extinction)
+  {
+    if (association != vtkDataObject::FIELD_ASSOCIATION_POINTS &&
+      association != vtkDataObject::FIELD_ASSOCIATION_CELLS)
+    {
+      message = std::string("ExtinctionArray '") + (extinction->GetName() ? extinction->GetName() : "") +
+        "' must be a point or cell array";
+      return nullptr;
+    }
+    return extinction;
+  }
+  int a = -1;
+  vtkAbstractArray* other = this->GetInputAbstractArrayToProcess(0, input, a);
+  if (other)
+  {
+    message = std::string("ExtinctionArray '") + (other->GetName() ? other->GetName() : "") +
+      "' is a " + other->GetClassName() + ": it must be a numeric array";
+  }
+  else if (SelectsByName(this, 0))
+  {
+    // a name the input does not have; in pvbatch often ParaView 5.11's doing: a filter made
+    // with Input=... takes its array defaults from the active source (ParaView's own Contour
+    // does the same)
+    message = std::string("ExtinctionArray selects '") +
+      this->GetInputArrayInformation(0)->Get(vtkDataObject::FIELD_NAME()) +
+      "', which the input does not have. The input has " + rtevtk::DescribeArrays(input) +
+      ". (In pvbatch, ParaView 5.11 takes a new filter's array defaults from the active source "
+      "when the input is given as Input=...: pass it positionally, "
+      "RTEInitialApproximation(scene), or set ExtinctionArray.)";
+  }
+  else
+  {
+    message = "No extinction array: select one with ExtinctionArray (a point or cell array of "
+              "sigma_t in 1/world unit). The input has " + rtevtk::DescribeArrays(input);
+  }
+  return nullptr;
+}
+
+bool vtkRTEInitialApproximation::ReadMediumArray(vtkImageData* input, int index,
+  const std::vector<std::string>& names, int association, std::size_t n, std::vector<float>& values,
+  std::string& message)
+{
+  const std::string property = index == 1 ? "AlbedoArray" : "AnisotropyArray";
+  const std::string toggle = index == 1 ? "UseAlbedoArray" : "UseAnisotropyArray";
+  const char* assocName = association == vtkDataObject::FIELD_ASSOCIATION_POINTS ? "point" : "cell";
+  int a = -1;
+  vtkDataArray* array = this->GetInputArrayToProcess(index, input, a);
+  if (!array && !SelectsByName(this, index))
+  {
+    array = rtevtk::FindArrayByName(input, names, a);
+  }
+  if (!array || a != association)
+  {
+    message = toggle + " is on but " + property + " " + (array ? "is not a " : "names no ") +
+      assocName + " array (it must have the association of the extinction array). The input has " +
+      rtevtk::DescribeArrays(input);
+    return false;
+  }
+  return rtevtk::ToFloat(array, property.c_str(), n, values, message);
+}
+
+bool vtkRTEInitialApproximation::BuildScene(vtkImageData* input, const int wholeExtent[6],
+  rte::Scene& scene, int& association, std::string& message)
+{
+  if (!this->CheckSceneProperties(message))
+  {
+    return false;
+  }
   const int* ext = input->GetExtent();
   if (ext[5] < ext[4])
   {
@@ -231,51 +315,14 @@ bool vtkRTEInitialApproximation::BuildScene(vtkImageData* input, vtkInformationV
     this->AddLights(scene);
     return true;
   }
-  vtkDataArray* extinction = this->GetInputArrayToProcess(0, input, association);
-  if (!extinction && !SelectsByName(this, 0))
-  {
-    // nothing selected (a script that made the filter before its input was updated): the
-    // conventional names
-    extinction = rtevtk::FindArrayByName(input, { "Extinction", "SigmaT", "sigma_t" }, association);
-  }
+  vtkDataArray* extinction = this->FindExtinctionArray(input, association, message);
   if (!extinction)
   {
-    int a = -1;
-    vtkAbstractArray* other = this->GetInputAbstractArrayToProcess(0, input, a);
-    if (other)
-    {
-      message = std::string("ExtinctionArray '") + (other->GetName() ? other->GetName() : "") +
-        "' is a " + other->GetClassName() + ": it must be a numeric array";
-      return false;
-    }
-    if (SelectsByName(this, 0))
-    {
-      // a name the input does not have; in pvbatch often ParaView 5.11's doing: a filter made
-      // with Input=... takes its array defaults from the active source (ParaView's own Contour
-      // does the same)
-      message = std::string("ExtinctionArray selects '") +
-        this->GetInputArrayInformation(0)->Get(vtkDataObject::FIELD_NAME()) +
-        "', which the input does not have. The input has " + rtevtk::DescribeArrays(input) +
-        ". (In pvbatch, ParaView 5.11 takes a new filter's array defaults from the active source "
-        "when the input is given as Input=...: pass it positionally, "
-        "RTEInitialApproximation(scene), or set ExtinctionArray.)";
-      return false;
-    }
-    message = "No extinction array: select one with ExtinctionArray (a point or cell array of "
-              "sigma_t in 1/world unit). The input has " + rtevtk::DescribeArrays(input);
-    return false;
-  }
-  if (association != vtkDataObject::FIELD_ASSOCIATION_POINTS &&
-    association != vtkDataObject::FIELD_ASSOCIATION_CELLS)
-  {
-    message = std::string("ExtinctionArray '") + (extinction->GetName() ? extinction->GetName() : "") +
-      "' must be a point or cell array";
     return false;
   }
   const rtevtk::Association assoc = association == vtkDataObject::FIELD_ASSOCIATION_POINTS
     ? rtevtk::Association::Points
     : rtevtk::Association::Cells;
-  const char* assocName = assoc == rtevtk::Association::Points ? "point" : "cell";
   if (!rtevtk::LatticeGeometry(input, wholeExtent, assoc, scene.grid, message))
   {
     return false;
@@ -294,62 +341,21 @@ bool vtkRTEInitialApproximation::BuildScene(vtkImageData* input, vtkInformationV
   }
   if (this->UseAlbedoArray)
   {
-    int a = -1;
-    vtkDataArray* albedo = this->GetInputArrayToProcess(1, input, a);
-    if (!albedo && !SelectsByName(this, 1))
-    {
-      albedo = rtevtk::FindArrayByName(input, { "Albedo" }, a);
-    }
-    if (!albedo || a != association)
-    {
-      message = std::string("UseAlbedoArray is on but AlbedoArray ") +
-        (albedo ? "is not a " : "names no ") + assocName +
-        " array (it must have the association of the extinction array). The input has " +
-        rtevtk::DescribeArrays(input);
+    if (!this->ReadMediumArray(input, 1, { "Albedo" }, association, n, scene.medium.albedo, message))
       return false;
-    }
-    if (!rtevtk::ToFloat(albedo, "AlbedoArray", n, scene.medium.albedo, message))
-    {
-      return false;
-    }
   }
   else
   {
     scene.medium.uniformAlbedo = static_cast<float>(this->Albedo);
-    if (!(this->Albedo >= 0.0 && this->Albedo <= 1.0))
-    {
-      message = "Albedo is " + rtevtk::Num(this->Albedo) + ": it must be in [0, 1]";
-      return false;
-    }
   }
   if (this->UseAnisotropyArray)
   {
-    int a = -1;
-    vtkDataArray* g = this->GetInputArrayToProcess(2, input, a);
-    if (!g && !SelectsByName(this, 2))
-    {
-      g = rtevtk::FindArrayByName(input, { "Anisotropy", "g" }, a);
-    }
-    if (!g || a != association)
-    {
-      message = std::string("UseAnisotropyArray is on but AnisotropyArray ") +
-        (g ? "is not a " : "names no ") + assocName +
-        " array (it must have the association of the extinction array). The input has " +
-        rtevtk::DescribeArrays(input);
+    if (!this->ReadMediumArray(input, 2, { "Anisotropy", "g" }, association, n,
+          scene.medium.anisotropy, message))
       return false;
-    }
-    if (!rtevtk::ToFloat(g, "AnisotropyArray", n, scene.medium.anisotropy, message))
-    {
-      return false;
-    }
   }
   else
   {
-    if (!(std::fabs(this->Anisotropy) < 1.0))
-    {
-      message = "Anisotropy is " + rtevtk::Num(this->Anisotropy) + ": it must satisfy |g| < 1";
-      return false;
-    }
     scene.medium.uniformAnisotropy = static_cast<float>(this->Anisotropy);
   }
   scene.medium.firstLayer = rtevtk::LocalSlab(input, wholeExtent, assoc).zBegin;
@@ -401,7 +407,7 @@ struct vtkRTEInitialApproximation::Run
     this->Output->ShallowCopy(this->Input);
     if (!rtevtk::MakeSlabContext(inInfo, outInfo, SelectedAssociation(F), this->Slab, this->Message) ||
       !rtevtk::CropToStored(this->Output, this->Slab, this->Message) ||
-      !F->BuildScene(this->Output, this->InputVector, this->Slab.wholeExtent, this->Scene,
+      !F->BuildScene(this->Output, this->Slab.wholeExtent, this->Scene,
         association, this->Message))
       return false;
     this->Assoc = association == vtkDataObject::FIELD_ASSOCIATION_CELLS ? rtevtk::Association::Cells
@@ -579,6 +585,32 @@ struct vtkRTEInitialApproximation::Run
       return false;
     }
     return true;
+  }
+
+  // a medium the grid does not resolve: say so (energy errors measured in
+  // Kernels/tests/test_random_scenes.cpp), and solve anyway
+  void WarnIfUnresolved()
+  {
+    this->Thickest = rte::MaxOpticalThicknessPerStep(this->Problem);
+    if (this->Thickest > rte::kResolvedOpticalThickness)
+    {
+      vtkWarningWithObjectMacro(F, << "the optical thickness of one grid step reaches " << this->Thickest
+                      << " (extinction times the smallest spacing); above "
+                      << rte::kResolvedOpticalThickness
+                      << " the discretisation loses energy balance (errors of tens of percent "
+                         "measured): resample the volume finer or check the extinction units");
+    }
+  }
+
+  // what the stage noted on its way (rank 0 says it)
+  void WarnNotes() const
+  {
+    if (this->Slab.parallel.rank != 0)
+      return;
+    if (!this->Result.guessNote.empty())
+      vtkWarningWithObjectMacro(F, << "MediaGuess Diffusion: " << this->Result.guessNote);
+    if (!this->Result.opticalDepthNote.empty())
+      vtkWarningWithObjectMacro(F, << this->Result.opticalDepthNote);
   }
 
   // 2-3. the field the lights are ray marched through (the whole grid, gathered from all
@@ -772,60 +804,37 @@ struct vtkRTEInitialApproximation::Run
   }
 };
 
-int vtkRTEInitialApproximation::RequestData(
-  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+int vtkRTEInitialApproximation::ExecuteStage(vtkImageData* input, vtkImageData* output,
+  vtkInformationVector** inputVector, vtkInformationVector* outputVector)
 {
-  const rtevtk::InterruptScope interrupt; // Ctrl-C stops this stage (vtkRTEAdapter.h)
-  Run run{ this, vtkImageData::GetData(inputVector[0]), vtkImageData::GetData(outputVector),
-    inputVector, outputVector };
-  if (!run.Input || !run.Output)
-  {
-    vtkErrorMacro("InitialApproximation needs image data (vtkImageData) as input.");
-    return 0;
-  }
+  Run run{ this, input, output, inputVector, outputVector };
   bool ok = run.ReadScene() && run.ApplyAccuracy() && run.DecideEffects() &&
     run.CheckTransportCorrection();
-  if (!rtevtk::AgreeOrReportInputError(this, run.Slab.parallel, ok, run.Message))
+  if (!this->InputsAgree(run.Slab.parallel, ok, run.Message))
   {
     run.Output->Initialize();
     return 0;
   }
   run.ApplyTransportCorrection();
   ok = run.MakeProblemAndBackend();
-  if (!rtevtk::AgreeOrReportInputError(this, run.Slab.parallel, ok, run.Message))
+  if (!this->InputsAgree(run.Slab.parallel, ok, run.Message))
   {
     run.Output->Initialize();
     return 0;
   }
   rtevtk::WarnIfBackendDiffers(this, this->Backend, *run.Backend, run.BackendNote);
-  // a medium the grid does not resolve: say so (energy errors measured in
-  // Kernels/tests/test_random_scenes.cpp), and solve anyway
-  run.Thickest = rte::MaxOpticalThicknessPerStep(run.Problem);
-  if (run.Thickest > rte::kResolvedOpticalThickness)
-  {
-    vtkWarningMacro(<< "the optical thickness of one grid step reaches " << run.Thickest
-                    << " (extinction times the smallest spacing); above "
-                    << rte::kResolvedOpticalThickness
-                    << " the discretisation loses energy balance (errors of tens of percent "
-                       "measured): resample the volume finer or check the extinction units");
-  }
+  run.WarnIfUnresolved();
   rtevtk::ControllerCommunicator comm(run.Slab.parallel, run.Slab.layout);
   ok = run.Solve(comm);
-  if (!rtevtk::AgreeAll(run.Slab.parallel, ok))
+  if (!this->ResultsAgree(run.Slab.parallel, ok, run.Message))
   {
-    vtkErrorMacro(<< rtevtk::FailureMessage(run.Slab.parallel, ok, run.Message));
     run.Output->Initialize();
     return 0;
   }
-  if (!run.Result.guessNote.empty() && run.Slab.parallel.rank == 0)
-    vtkWarningMacro(<< "MediaGuess Diffusion: " << run.Result.guessNote);
-  if (!run.Result.opticalDepthNote.empty() && run.Slab.parallel.rank == 0)
-    vtkWarningMacro(<< run.Result.opticalDepthNote);
+  run.WarnNotes();
   run.WriteArrays();
   run.WriteFieldData();
   run.PrintReport();
-  rtevtk::ClearReport(this);
-  this->UpdateProgress(1.0);
   return 1;
 }
 

@@ -16,8 +16,9 @@
 #define vtkRTEInitialApproximation_h
 
 #include "RadiativeTransferFiltersModule.h"
-#include "vtkImageAlgorithm.h"
+#include "vtkRTEStageFilter.h"
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -25,12 +26,13 @@ namespace rte
 {
 struct Scene;
 }
+class vtkDataArray;
 
-class RADIATIVETRANSFERFILTERS_EXPORT vtkRTEInitialApproximation : public vtkImageAlgorithm
+class RADIATIVETRANSFERFILTERS_EXPORT vtkRTEInitialApproximation : public vtkRTEStageFilter
 {
 public:
   static vtkRTEInitialApproximation* New();
-  vtkTypeMacro(vtkRTEInitialApproximation, vtkImageAlgorithm);
+  vtkTypeMacro(vtkRTEInitialApproximation, vtkRTEStageFilter);
   void PrintSelf(ostream& os, vtkIndent indent) override;
 
   ///@{
@@ -182,14 +184,22 @@ protected:
 
   int RequestInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
   int RequestUpdateExtent(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
-  int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
-  int FillInputPortInformation(int port, vtkInformation* info) override;
+  const char* GetStageName() const override { return "InitialApproximation"; }
+  int ExecuteStage(vtkImageData* input, vtkImageData* output, vtkInformationVector** inputVector,
+    vtkInformationVector* outputVector) override;
 
   // Read the medium and the lights into `scene`, checking every property and array.
-  bool BuildScene(vtkImageData* input, vtkInformationVector** inputVector,
-                  const int wholeExtent[6], rte::Scene& scene, int& association,
+  bool BuildScene(vtkImageData* input, const int wholeExtent[6], rte::Scene& scene, int& association,
                   std::string& message);
   void AddLights(rte::Scene& scene);
+  // BuildScene's steps: the properties alone; the extinction array (its association out); an
+  // optional albedo (index 1) or anisotropy (index 2) array, looked up by `names` when none is
+  // selected
+  bool CheckSceneProperties(std::string& message) const;
+  vtkDataArray* FindExtinctionArray(vtkImageData* input, int& association, std::string& message);
+  bool ReadMediumArray(vtkImageData* input, int index, const std::vector<std::string>& names,
+                       int association, std::size_t n, std::vector<float>& values,
+                       std::string& message);
 
   double DensityScale = 1.0;
   bool UseAlbedoArray = false;
@@ -216,7 +226,7 @@ protected:
   int Backend = 0;
 
 private:
-  struct Run; // RequestData's steps (vtkRTEInitialApproximation.cxx)
+  struct Run; // ExecuteStage's steps (vtkRTEInitialApproximation.cxx)
   vtkRTEInitialApproximation(const vtkRTEInitialApproximation&) = delete;
   void operator=(const vtkRTEInitialApproximation&) = delete;
 };

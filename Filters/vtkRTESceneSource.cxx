@@ -20,6 +20,7 @@
 #include <cmath>
 #include <new>
 #include <sstream>
+#include <string>
 
 vtkStandardNewMacro(vtkRTESceneSource);
 
@@ -46,94 +47,79 @@ int vtkRTESceneSource::RequestInformation(
   return 1;
 }
 
-int vtkRTESceneSource::RequestData(
-  vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
+std::string vtkRTESceneSource::CheckProperties() const
 {
-  vtkImageData* output = vtkImageData::GetData(outputVector);
-  // a bad property: the same unchanged request fails the same way, reported once
-  auto fail = [this](const std::string& text) {
-    if (rtevtk::FirstReport(this, text))
-      vtkErrorMacro(<< text);
-    return 0;
-  };
+  std::ostringstream e;
   if (this->Scene < 0 || this->Scene > 3)
   {
-    std::ostringstream e;
     e << "Scene is " << this->Scene
-                              << ": it must be 0 (Cloud), 1 (SmokePlume), 2 (TissuePhantom) or "
-                                 "3 (HomogeneousCube).";
-    return fail(e.str());
+      << ": it must be 0 (Cloud), 1 (SmokePlume), 2 (TissuePhantom) or 3 (HomogeneousCube).";
+    return e.str();
   }
   for (int c = 0; c < 3; ++c)
   {
     if (this->Dimensions[c] < 1 || this->Dimensions[c] > 4096)
     {
-      std::ostringstream e;
-      e << "Dimensions[" << c << "] is " << this->Dimensions[c]
-                                  << ": it must be in [1, 4096].";
-      return fail(e.str());
+      e << "Dimensions[" << c << "] is " << this->Dimensions[c] << ": it must be in [1, 4096].";
+      return e.str();
     }
   }
   if (!(this->Spacing > 0.0) || !std::isfinite(this->Spacing))
   {
-    std::ostringstream e;
     e << "Spacing is " << this->Spacing << ": it must be > 0.";
-    return fail(e.str());
+    return e.str();
   }
-  rte::SceneOptions o;
-  o.dims = { { this->Dimensions[0], this->Dimensions[1], this->Dimensions[2] } };
-  o.spacing = this->Spacing;
-  o.extinction = this->HomogeneousExtinction;
-  o.albedo = this->HomogeneousAlbedo;
-  o.anisotropy = this->HomogeneousAnisotropy;
-  // the requested extent only (a slab of a distributed run), whole rows and layers
-  vtkInformation* outInfo = outputVector->GetInformationObject(0);
-  int update[6] = { 0, o.dims[0] - 1, 0, o.dims[1] - 1, 0, o.dims[2] - 1 };
-  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_EXTENT()))
-  {
-    outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_EXTENT(), update);
-  }
-  const int zBegin = std::max(0, update[4]);
-  const int zEnd = std::min(o.dims[2], update[5] + 1);
-  // refuse before allocating: the scene's three float arrays are built in the core and copied
-  // into the output (6 floats per point at the peak)
+  return std::string();
+}
+
+namespace
+{
+// The scene's layers [zBegin, zEnd) (the requested slab), refused before allocating when this
+// rank's memory cannot hold them; an empty string or why not
+std::string MakeLayers(int kind, const rte::SceneOptions& o, int zBegin, int zEnd, double spacing,
+                       rte::Scene& scene)
+{
+  std::ostringstream e;
+  // the scene's three float arrays are built in the core and copied into the output (6 floats
+  // per point at the peak)
   const double points = static_cast<double>(o.dims[0]) * o.dims[1] * std::max(0, zEnd - zBegin);
   const double needed = 24.0 * points;
   const double available = static_cast<double>(rte::HostMemoryForInputs());
   if (needed > available)
   {
-    std::ostringstream e;
     e << "Dimensions (" << o.dims[0] << ", " << o.dims[1] << ", " << o.dims[2] << ") need "
-                                 << needed / 1e9 << " GB for the scene's arrays on this rank but "
-                                 << available / 1e9 << " GB of memory is available.";
-    return fail(e.str());
+      << needed / 1e9 << " GB for the scene's arrays on this rank but " << available / 1e9
+      << " GB of memory is available.";
+    return e.str();
   }
-  rte::Scene scene;
   try
   {
-    scene = rte::MakeSceneLayers(static_cast<rte::SceneKind>(this->Scene), o, zBegin, zEnd);
+    scene = rte::MakeSceneLayers(static_cast<rte::SceneKind>(kind), o, zBegin, zEnd);
   }
   catch (const std::bad_alloc&)
   {
-    std::ostringstream e;
     e << "Dimensions (" << o.dims[0] << ", " << o.dims[1] << ", " << o.dims[2]
-                                 << "): the scene's arrays could not be allocated (" << needed / 1e9
-                                 << " GB).";
-    return fail(e.str());
+      << "): the scene's arrays could not be allocated (" << needed / 1e9 << " GB).";
+    return e.str();
   }
-  for (std::size_t p = 0; p < scene.medium.extinction.size(); ++p)
+  for (float v : scene.medium.extinction)
   {
-    if (!std::isfinite(scene.medium.extinction[p]))
+    if (!std::isfinite(v))
     {
-      std::ostringstream e;
-      e << "Spacing is " << this->Spacing << ": the scene's extinction (its optical "
-                                  << "thickness per voxel divided by Spacing) is "
-                                  << scene.medium.extinction[p]
-                                  << ", beyond the float range; use a larger Spacing (other units).";
-      return fail(e.str());
+      e << "Spacing is " << spacing << ": the scene's extinction (its optical "
+        << "thickness per voxel divided by Spacing) is " << v
+        << ", beyond the float range; use a larger Spacing (other units).";
+      return e.str();
     }
   }
+  return std::string();
+}
 
+// The slab as the output image: Extinction, Albedo and Anisotropy point arrays, and the
+// scene's light as field data (SuggestedLightPosition, SuggestedLightPower)
+void WriteScene(const rte::Scene& scene, const rte::SceneOptions& o, int zBegin, int zEnd,
+                vtkImageData* output)
+{
   output->SetExtent(0, o.dims[0] - 1, 0, o.dims[1] - 1, zBegin, zEnd - 1);
   output->SetSpacing(o.spacing, o.spacing, o.spacing);
   output->SetOrigin(0.0, 0.0, 0.0);
@@ -159,6 +145,46 @@ int vtkRTESceneSource::RequestData(
   pow->InsertNextValue(scene.lights[0].power);
   output->GetFieldData()->AddArray(pos);
   output->GetFieldData()->AddArray(pow);
+}
+} // namespace
+
+int vtkRTESceneSource::RequestData(
+  vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
+{
+  vtkImageData* output = vtkImageData::GetData(outputVector);
+  // a bad property: the same unchanged request fails the same way, reported once
+  auto fail = [this](const std::string& text) {
+    if (rtevtk::FirstReport(this, text))
+      vtkErrorMacro(<< text);
+    return 0;
+  };
+  std::string message = this->CheckProperties();
+  if (!message.empty())
+  {
+    return fail(message);
+  }
+  rte::SceneOptions o;
+  o.dims = { { this->Dimensions[0], this->Dimensions[1], this->Dimensions[2] } };
+  o.spacing = this->Spacing;
+  o.extinction = this->HomogeneousExtinction;
+  o.albedo = this->HomogeneousAlbedo;
+  o.anisotropy = this->HomogeneousAnisotropy;
+  // the requested extent only (a slab of a distributed run), whole rows and layers
+  vtkInformation* outInfo = outputVector->GetInformationObject(0);
+  int update[6] = { 0, o.dims[0] - 1, 0, o.dims[1] - 1, 0, o.dims[2] - 1 };
+  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_EXTENT()))
+  {
+    outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_EXTENT(), update);
+  }
+  const int zBegin = std::max(0, update[4]);
+  const int zEnd = std::min(o.dims[2], update[5] + 1);
+  rte::Scene scene;
+  message = MakeLayers(this->Scene, o, zBegin, zEnd, this->Spacing, scene);
+  if (!message.empty())
+  {
+    return fail(message);
+  }
+  WriteScene(scene, o, zBegin, zEnd, output);
   rtevtk::ClearReport(this);
   return 1;
 }

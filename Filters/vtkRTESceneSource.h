@@ -13,6 +13,8 @@
 #include "RadiativeTransferFiltersModule.h"
 #include "vtkImageAlgorithm.h"
 
+#include <string>
+
 class RADIATIVETRANSFERFILTERS_EXPORT vtkRTESceneSource : public vtkImageAlgorithm
 {
 public:
@@ -39,6 +41,8 @@ protected:
 
   int RequestInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
   int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+  // an empty string, or the first bad property and why
+  std::string CheckProperties() const;
 
   int Scene = 0;
   int Dimensions[3] = { 128, 128, 64 };

@@ -48,12 +48,6 @@ struct vtkRTEVolumeRender::Solution
 vtkRTEVolumeRender::vtkRTEVolumeRender() = default;
 vtkRTEVolumeRender::~vtkRTEVolumeRender() = default;
 
-int vtkRTEVolumeRender::FillInputPortInformation(int, vtkInformation* info)
-{
-  info->Set(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkImageData");
-  return 1;
-}
-
 int vtkRTEVolumeRender::RequestInformation(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
@@ -66,17 +60,6 @@ int vtkRTEVolumeRender::RequestInformation(
   outInfo->Set(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), extent, 6);
   outInfo->Set(vtkDataObject::SPACING(), spacing, 3);
   outInfo->Set(vtkDataObject::ORIGIN(), origin, 3);
-  return 1;
-}
-
-int vtkRTEVolumeRender::RequestUpdateExtent(
-  vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
-{
-  // each rank renders its slab (and the ghost layers its samples interpolate from); one rank
-  // renders the whole volume
-  vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
-  rtevtk::RequestLatticeSlab(request, 
-    inInfo, outputVector->GetInformationObject(0), rtevtk::InputLatticeAssociation(inInfo));
   return 1;
 }
 
@@ -350,50 +333,33 @@ struct vtkRTEVolumeRender::Run
   }
 };
 
-int vtkRTEVolumeRender::RequestData(
-  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+int vtkRTEVolumeRender::ExecuteStage(vtkImageData* input, vtkImageData* output,
+  vtkInformationVector** inputVector, vtkInformationVector* outputVector)
 {
-  const rtevtk::InterruptScope interrupt; // Ctrl-C stops this stage (vtkRTEAdapter.h)
-  Run run{ this, vtkImageData::GetData(inputVector[0]), vtkImageData::GetData(outputVector),
-    inputVector, outputVector };
-  if (!run.Input || !run.Output)
-  {
-    vtkErrorMacro("VolumeRender needs image data (vtkImageData) as input.");
-    return 0;
-  }
+  Run run{ this, input, output, inputVector, outputVector };
   bool ok = run.ReadOptions() && run.ReadSolution() && run.MakeCamera();
-  if (!rtevtk::AgreeOrReportInputError(this, run.S->slab.parallel, ok, run.Message))
+  if (!this->InputsAgree(run.S->slab.parallel, ok, run.Message))
     return 0;
   rtevtk::WarnIfBackendDiffers(this, this->Backend, *run.S->backend, run.S->backendNote);
   const rte::Status st = run.Render();
-  ok = st.Ok();
-  if (!rtevtk::AgreeAll(run.S->slab.parallel, ok))
-  {
-    vtkErrorMacro(<< rtevtk::FailureMessage(run.S->slab.parallel, ok, st.message,
-                    st.code == rte::ErrorCode::CommunicationError));
+  if (!this->ResultsAgree(run.S->slab.parallel, st.Ok(), st.message,
+        st.code == rte::ErrorCode::CommunicationError))
     return 0;
-  }
   if (run.S->slab.parallel.distributed)
   {
     ok = run.Composite();
-    if (!rtevtk::AgreeAll(run.S->slab.parallel, ok))
-    {
-      vtkErrorMacro(<< rtevtk::FailureMessage(run.S->slab.parallel, ok, run.Message));
+    if (!this->ResultsAgree(run.S->slab.parallel, ok, run.Message))
       return 0;
-    }
     if (run.S->slab.parallel.rank != 0)
     {
       // the composited image lives on rank 0
       run.Output->SetExtent(0, -1, 0, -1, 0, -1);
-      rtevtk::ClearReport(this);
       run.Keep();
       return 1;
     }
   }
   run.WriteImage();
   run.Keep();
-  rtevtk::ClearReport(this);
-  this->UpdateProgress(1.0);
   return 1;
 }
 

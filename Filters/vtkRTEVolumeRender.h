@@ -16,15 +16,15 @@
 #define vtkRTEVolumeRender_h
 
 #include "RadiativeTransferFiltersModule.h"
-#include "vtkImageAlgorithm.h"
+#include "vtkRTEStageFilter.h"
 
 #include <memory> // for std::unique_ptr
 
-class RADIATIVETRANSFERFILTERS_EXPORT vtkRTEVolumeRender : public vtkImageAlgorithm
+class RADIATIVETRANSFERFILTERS_EXPORT vtkRTEVolumeRender : public vtkRTEStageFilter
 {
 public:
   static vtkRTEVolumeRender* New();
-  vtkTypeMacro(vtkRTEVolumeRender, vtkImageAlgorithm);
+  vtkTypeMacro(vtkRTEVolumeRender, vtkRTEStageFilter);
   void PrintSelf(ostream& os, vtkIndent indent) override;
 
   ///@{
@@ -94,10 +94,10 @@ protected:
   vtkRTEVolumeRender();
   ~vtkRTEVolumeRender() override;
 
-  int FillInputPortInformation(int port, vtkInformation* info) override;
   int RequestInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
-  int RequestUpdateExtent(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
-  int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+  const char* GetStageName() const override { return "VolumeRender"; }
+  int ExecuteStage(vtkImageData* input, vtkImageData* output, vtkInformationVector** inputVector,
+    vtkInformationVector* outputVector) override;
 
   int CameraMode = 0;
   double ViewDirection[3] = { 1.0, -1.4, 0.9 };
@@ -116,7 +116,7 @@ protected:
   bool KeepSolution = false;
 
 private:
-  struct Run;      // RequestData's steps (vtkRTEVolumeRender.cxx)
+  struct Run;      // ExecuteStage's steps (vtkRTEVolumeRender.cxx)
   struct Solution; // what Run reads from the input, kept with KeepSolution
   std::unique_ptr<Solution> Kept;
   vtkRTEVolumeRender(const vtkRTEVolumeRender&) = delete;

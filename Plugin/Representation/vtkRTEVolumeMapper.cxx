@@ -152,25 +152,11 @@ void vtkRTEVolumeMapper::ReleaseGraphicsResources(vtkWindow* win)
   this->TextureTime = 0;
 }
 
-void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
+// The image at the view's camera, iw x ih pixels: vtkRTEVolumeRender does nothing when nothing
+// changed (LastRenderSeconds and FramesMade count the frames it made)
+void vtkRTEVolumeMapper::MakeImage(vtkRenderer* ren, vtkImageData* input, int iw, int ih)
 {
-  this->LastRenderSeconds = 0.0;
-  vtkImageData* input = vtkImageData::SafeDownCast(this->GetDataSetInput());
-  vtkOpenGLRenderWindow* win = vtkOpenGLRenderWindow::SafeDownCast(ren->GetRenderWindow());
   const bool distributed = this->Ranks > 1;
-  // on one rank nothing to draw is a reason to stop; on several every rank takes part (collective)
-  if (!input || !win || (!distributed && input->GetNumberOfPoints() == 0))
-  {
-    return;
-  }
-  int width = 0, height = 0, x0 = 0, y0 = 0;
-  ren->GetTiledSizeAndOrigin(&width, &height, &x0, &y0);
-  if (width < 1 || height < 1)
-  {
-    return;
-  }
-
-  // the image at the view's camera: vtkRTEVolumeRender does nothing when nothing changed
   vtkCamera* camera = ren->GetActiveCamera();
   vtkRTEVolumeRender* f = this->Image;
   if (this->Producer->GetOutputDataObject(0) != input)
@@ -192,11 +178,6 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
   f->SetCameraViewAngle(camera->GetViewAngle());
   f->SetCameraParallelProjection(camera->GetParallelProjection() != 0);
   f->SetCameraParallelScale(camera->GetParallelScale());
-  // an interactive frame (the user drags the camera: ParaView raises the update rate) is made
-  // at 1/InteractiveSubsample of the viewport's pixels and drawn scaled up
-  const int factor = win->GetDesiredUpdateRate() > 1.0 ? std::max(1, this->InteractiveSubsample) : 1;
-  const int iw = std::max(1, (width + factor - 1) / factor);
-  const int ih = std::max(1, (height + factor - 1) / factor);
   f->SetImageResolution(iw, ih);
   {
     // an image made inside a render pass: the GUI's abort button must not process events here,
@@ -220,20 +201,14 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
       ++this->FramesMade;
     }
   }
-  // making the image may have let the application draw elsewhere (the GUI's progress bar):
-  // this window's context is the one to draw in
-  win->MakeCurrent();
-  vtkImageData* image = f->GetOutput();
-  int dims[3];
-  image->GetDimensions(dims);
-  vtkUnsignedCharArray* color =
-    vtkUnsignedCharArray::SafeDownCast(image->GetPointData()->GetArray("Color"));
-  vtkDataArray* opacity = image->GetPointData()->GetArray("Opacity");
-  if (!color || !opacity || dims[0] != iw || dims[1] != ih)
-  {
-    return; // the filter reported why (bad input or options)
-  }
+}
 
+// The image as a texture (uploaded when it changed or, on several ranks, when the view's
+// background did); factor > 1 draws it scaled up with linear filtering
+void vtkRTEVolumeMapper::UploadTexture(vtkOpenGLRenderWindow* win, vtkImageData* image,
+  vtkUnsignedCharArray* color, vtkDataArray* opacity, int iw, int ih, int factor)
+{
+  const bool distributed = this->Ranks > 1;
   // the image as a texture, premultiplied colour and opacity (uploaded when it changed). On
   // several ranks the frame's compositing (IceT, 8 bits) does not keep premultiplied colours
   // brighter than their opacity (a thin, bright medium), so rank 0 blends the image over the
@@ -292,7 +267,13 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
     this->TextureTime = image->GetMTime();
   }
 
-  // drawn pixel for pixel over the viewport: out = colour + (1 - opacity) x what is there
+}
+
+// Drawn pixel for pixel over the viewport (x0, y0, width, height)
+void vtkRTEVolumeMapper::DrawTexture(vtkOpenGLRenderWindow* win, int width, int height, int x0,
+  int y0, int iw, int ih, int factor)
+{
+  // out = colour + (1 - opacity) x what is there
   vtkOpenGLState* state = win->GetState();
   vtkOpenGLState::ScopedglEnableDisable blend(state, GL_BLEND);
   vtkOpenGLState::ScopedglEnableDisable depth(state, GL_DEPTH_TEST);
@@ -312,9 +293,49 @@ void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
     this->Texture->CopyToFrameBuffer(0, 0, iw - 1, ih - 1, x0, y0, x0 + width - 1, y0 + height - 1,
       width, height, nullptr, nullptr);
   }
+  this->Texture->Deactivate();
+}
+
+void vtkRTEVolumeMapper::Render(vtkRenderer* ren, vtkVolume*)
+{
+  this->LastRenderSeconds = 0.0;
+  vtkImageData* input = vtkImageData::SafeDownCast(this->GetDataSetInput());
+  vtkOpenGLRenderWindow* win = vtkOpenGLRenderWindow::SafeDownCast(ren->GetRenderWindow());
+  const bool distributed = this->Ranks > 1;
+  // on one rank nothing to draw is a reason to stop; on several every rank takes part (collective)
+  if (!input || !win || (!distributed && input->GetNumberOfPoints() == 0))
+  {
+    return;
+  }
+  int width = 0, height = 0, x0 = 0, y0 = 0;
+  ren->GetTiledSizeAndOrigin(&width, &height, &x0, &y0);
+  if (width < 1 || height < 1)
+  {
+    return;
+  }
+  // an interactive frame (the user drags the camera: ParaView raises the update rate) is made
+  // at 1/InteractiveSubsample of the viewport's pixels and drawn scaled up
+  const int factor = win->GetDesiredUpdateRate() > 1.0 ? std::max(1, this->InteractiveSubsample) : 1;
+  const int iw = std::max(1, (width + factor - 1) / factor);
+  const int ih = std::max(1, (height + factor - 1) / factor);
+  this->MakeImage(ren, input, iw, ih);
+  // making the image may have let the application draw elsewhere (the GUI's progress bar):
+  // this window's context is the one to draw in
+  win->MakeCurrent();
+  vtkImageData* image = this->Image->GetOutput();
+  int dims[3];
+  image->GetDimensions(dims);
+  vtkUnsignedCharArray* color =
+    vtkUnsignedCharArray::SafeDownCast(image->GetPointData()->GetArray("Color"));
+  vtkDataArray* opacity = image->GetPointData()->GetArray("Opacity");
+  if (!color || !opacity || dims[0] != iw || dims[1] != ih)
+  {
+    return; // the filter reported why (bad input or options)
+  }
+  this->UploadTexture(win, image, color, opacity, iw, ih, factor);
+  this->DrawTexture(win, width, height, x0, y0, iw, ih, factor);
   this->LastImageSize[0] = iw;
   this->LastImageSize[1] = ih;
-  this->Texture->Deactivate();
 }
 
 void vtkRTEVolumeMapper::PrintSelf(ostream& os, vtkIndent indent)

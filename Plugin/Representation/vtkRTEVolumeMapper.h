@@ -30,7 +30,11 @@
 
 #include <memory>
 
+class vtkDataArray;
+class vtkImageData;
+class vtkOpenGLRenderWindow;
 class vtkRTEVolumeRender;
+class vtkUnsignedCharArray;
 class vtkTextureObject;
 class vtkTrivialProducer;
 class vtkWindow;
@@ -99,6 +103,13 @@ protected:
   int LastImageSize[2] = { 0, 0 };
 
 private:
+  // Render's steps
+  void MakeImage(vtkRenderer* ren, vtkImageData* input, int iw, int ih);
+  void UploadTexture(vtkOpenGLRenderWindow* win, vtkImageData* image, vtkUnsignedCharArray* color,
+                     vtkDataArray* opacity, int iw, int ih, int factor);
+  void DrawTexture(vtkOpenGLRenderWindow* win, int width, int height, int x0, int y0, int iw,
+                   int ih, int factor);
+
   vtkNew<vtkRTEVolumeRender> Image;
   vtkNew<vtkTrivialProducer> Producer; // the input, with the whole extent of the grid
   int WholeExtent[6] = { 0, -1, 0, -1, 0, -1 };
