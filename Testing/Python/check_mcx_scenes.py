@@ -249,7 +249,8 @@ def main():
         print(line, flush=True)
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"backend": a.backend, "mode": a.mode, "solver_args": MODES[a.mode] + a.solver_args.split(),
+            json.dump({"backend": a.backend, "mode": a.mode, "refine": a.refine,
+                       "solver_args": MODES[a.mode] + a.solver_args.split(),
                        "targets": TARGETS, "bounds": BOUNDS.get(a.mode, {}), "scenes": results}, f,
                       indent=1)
     if a.check and failures:
