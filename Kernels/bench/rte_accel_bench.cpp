@@ -8,6 +8,9 @@
 // 1e-4 ... 1e-7, each from the same initial approximation. The error is the relative L2 distance
 // of the media radiance from the reference. "Time to the same error": the least plain time whose
 // error is at most the accelerated run's (at tolerance 1e-5), over the accelerated run's time.
+// --quick: the reference to 1e-8 and each method at 1e-5 only (large grids in a short lease);
+// --trace: the accelerated runs' residual and change every 10 iterations. Each accelerated run
+// prints its corrections, CG iterations and the acceleration's note (the safeguard's too).
 #include "BenchCommon.h"
 
 #include "rte/Compare.h"
@@ -51,9 +54,15 @@ rte::Scene SceneByName(const std::string& name, std::string& label)
   }
   o.extinction = 1.0;
   o.dims = { { 64, 64, 64 } };
-  if (name == "cube128" || name == "cube256")
+  if (name.size() > 4 && name.compare(0, 4, "cube") == 0 &&
+      name.find_first_not_of("0123456789", 4) == std::string::npos)
   {
-    const int n = name == "cube128" ? 128 : 256;
+    const int n = std::atoi(name.c_str() + 4); // cube128, cube256, any cubeN
+    if (n < 8 || n > 2048)
+    {
+      std::fprintf(stderr, "rte_accel_bench: scene '%s': N must be 8 to 2048\n", name.c_str());
+      std::exit(2);
+    }
     o.dims = { { n, n, n } };
     o.albedo = 0.99;
     label = "cube " + std::to_string(n) + "^3, sigma_t h = 1, albedo 0.99";
@@ -62,7 +71,7 @@ rte::Scene SceneByName(const std::string& name, std::string& label)
   if (name != "a050" && name != "a090" && name != "a099" && name != "a100")
   {
     std::fprintf(stderr, "rte_accel_bench: unknown scene '%s' (a050, a090, a099, a100, cloud, cloud256, "
-                 "cloud512, cube128, cube256)\n", name.c_str());
+                 "cloud512, cubeN for N = 8 ... 2048, e.g. cube128)\n", name.c_str());
     std::exit(2);
   }
   const double a = name == "a050" ? 0.5 : name == "a090" ? 0.9 : name == "a099" ? 0.99 : 1.0;
@@ -77,6 +86,9 @@ rte::Scene SceneByName(const std::string& name, std::string& label)
 int main(int argc, char** argv)
 {
   std::string backendName = "CPU", json, scenes = "a050,a090,a099,a100,cloud";
+  bool quick = false; // reference to 1e-8, each method at 1e-5 only (a large grid in a short lease)
+  bool trace = false; // the accelerated runs' residual every 10 iterations
+  double referenceTol = 0.0; // 0: 1e-10 (1e-8 with --quick)
   for (int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
@@ -86,9 +98,16 @@ int main(int argc, char** argv)
       json = argv[++i];
     else if (a == "--scenes" && i + 1 < argc)
       scenes = argv[++i];
+    else if (a == "--quick")
+      quick = true;
+    else if (a == "--trace")
+      trace = true;
+    else if (a == "--reference-tolerance" && i + 1 < argc)
+      referenceTol = std::atof(argv[++i]);
     else
     {
-      std::fprintf(stderr, "usage: rte_accel_bench [--backend CPU|OpenCL|CUDA] [--json FILE] [--scenes LIST]\n");
+      std::fprintf(stderr, "usage: rte_accel_bench [--backend CPU|OpenCL|CUDA] [--json FILE] [--scenes LIST] "
+                           "[--quick] [--trace] [--reference-tolerance T]\n");
       return 2;
     }
   }
@@ -132,17 +151,20 @@ int main(int argc, char** argv)
     };
     rte::IterationReport refReport;
     rte::RadianceField reference;
-    iterate(rte::IterationAcceleration::Off, 1e-10, refReport, reference);
-    std::printf("%s: reference %d plain iterations to 1e-10 (%.2f s)\n", label.c_str(),
-                refReport.iterations, refReport.seconds);
+    if (!(referenceTol > 0.0))
+      referenceTol = quick ? 1e-8 : 1e-10;
+    iterate(rte::IterationAcceleration::Off, referenceTol, refReport, reference);
+    std::printf("%s: reference %d plain iterations to %.0e (%.2f s)\n", label.c_str(),
+                refReport.iterations, referenceTol, refReport.seconds);
     std::vector<Entry> entries;
     const double plainTols[] = { 1e-4, 1e-5, 1e-6, 1e-7, 1e-8 };
     const double fastTols[] = { 1e-4, 1e-5, 1e-6, 1e-7 };
+    const double quickTols[] = { 1e-5 };
     for (int m = 0; m < 2; ++m)
     {
       const bool fast = m == 1;
-      const double* tols = fast ? fastTols : plainTols;
-      const int count = fast ? 4 : 5;
+      const double* tols = quick ? quickTols : fast ? fastTols : plainTols;
+      const int count = quick ? 1 : fast ? 4 : 5;
       for (int t = 0; t < count; ++t)
       {
         rte::IterationReport report;
@@ -161,6 +183,15 @@ int main(int argc, char** argv)
         std::printf("  %-11s tol %.0e: %6d iterations, %8.3f s (acceleration %.3f s), error %.2e (%s)\n",
                     e.method.c_str(), e.tolerance, e.iterations, e.seconds, e.accelerationSeconds,
                     e.error, e.stop.c_str());
+        if (fast)
+          std::printf("    %d corrections, %d CG iterations; %s%s\n", report.accelerationSolves,
+                      report.accelerationCgIterations, report.accelerationNote.c_str(),
+                      report.accelerationTurnedOffAt ? " (the safeguard intervened)" : "");
+        if (fast && trace)
+          for (const rte::ConvergenceRecord& r : report.history)
+            if (r.iteration % 10 == 0 || r.iteration < 10)
+              std::printf("    iteration %5d: residual %.3e, change %.3e%s\n", r.iteration, r.residual,
+                          r.change, r.accelerated ? " (corrected)" : "");
       }
     }
     // what Auto (the default) does on this scene at 1e-5
@@ -195,8 +226,8 @@ int main(int argc, char** argv)
                   iterRatio, fast5->error, plainMatch->tolerance, timeRatio);
     else
       std::printf("  iterations at tolerance 1e-5: plain / accelerated = %.1f; no plain run reached the "
-                  "accelerated error %.2e (plain at 1e-8: more than %.1fx the time)\n",
-                  iterRatio, fast5->error, entries[4].seconds / fast5->seconds);
+                  "accelerated error %.2e (the plain run at 1e-5: %.1fx the time)\n",
+                  iterRatio, fast5->error, plain5->seconds / fast5->seconds);
     out << (firstScene ? "" : ", ") << "{\"scene\": \"" << name << "\", \"label\": \"" << label
         << "\", \"reference_iterations\": " << refReport.iterations
         << ", \"reference_seconds\": " << refReport.seconds

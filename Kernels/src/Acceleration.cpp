@@ -680,6 +680,7 @@ Status SyntheticAcceleration::Create(const Problem& problem, InScatterQuadrature
   Impl& I = *a->P;
   I.Pool.reset(new ThreadPool(Threads(threads)));
   I.Points = n;
+  a->MaxIterations = n > kSyntheticLargeGridPoints ? 3 : 1;
   std::vector<double> D, sigma;
   I.ClassifyPoints(problem, quadrature, D, sigma);
   I.BuildFineStencil(problem.lattice, D, sigma);

@@ -867,14 +867,25 @@ private:
     const bool deviceSide = !this->Distributed && this->B.Kind() != BackendKind::CPU &&
       this->Session->SyntheticSolver() != nullptr;
     const bool autoOnDevice = deviceSide && (this->B.Kind() != BackendKind::CUDA || kSyntheticAutoOnCuda);
+    // the whole grid's points (every rank sees the same grid)
+    const bool autoSize = this->P.grid.PointCount() <= kSyntheticAutoMaxPoints;
     bool want = options.acceleration == IterationAcceleration::Synthetic ||
-      this->B.Kind() == BackendKind::CPU || autoOnDevice;
+      (autoSize && (this->B.Kind() == BackendKind::CPU || autoOnDevice));
     if (this->Distributed)
       want = this->Comm->AllAgree(want);
-    if (!want && deviceSide)
+    if (!want && !autoSize)
+    {
+      report.accelerationNote = "Auto: off, the grid has " + std::to_string(this->P.grid.PointCount()) +
+        " points, more than " + std::to_string(kSyntheticAutoMaxPoints) +
+        " (kSyntheticAutoMaxPoints: on larger grids the correction's set-up and the safeguard's"
+        " late turn-off cost more than the sweeps it saves, BENCHMARKS.md); choose Acceleration ="
+        " Diffusion synthetic to force it";
+    }
+    else if (!want && deviceSide)
     {
       report.accelerationNote = "Auto: off on " + this->B.Description() +
-        " (the device-side correction has not been run on a CUDA GPU yet: choose Acceleration ="
+        " (the device-side correction runs and converges there, but its set-up on the host costs"
+        " more than the sweeps it saves: kSyntheticAutoOnCuda; choose Acceleration ="
         " Diffusion synthetic to use it)";
     }
     else if (!want)

@@ -52,6 +52,11 @@ foreach (rte_device OpenCL CUDA)
   set_tests_properties(Kernels.Acceleration.${rte_device} PROPERTIES SKIP_RETURN_CODE 77 LABELS "kernels")
 endforeach ()
 set_tests_properties(Kernels.Acceleration PROPERTIES LABELS "kernels")
+# albedo 0.99 on 192^3 (about 2 GB, a minute or two on two cores); on CUDA the device-side path
+add_test(NAME Kernels.Acceleration.LargeGrid COMMAND rte_test_acceleration large)
+add_test(NAME Kernels.Acceleration.LargeGrid.CUDA COMMAND rte_test_acceleration large CUDA)
+set_tests_properties(Kernels.Acceleration.LargeGrid Kernels.Acceleration.LargeGrid.CUDA PROPERTIES
+  TIMEOUT 900 LABELS "kernels" SKIP_RETURN_CODE 77)
 
 add_executable(rte_test_fault_injection test_fault_injection.cpp)
 target_link_libraries(rte_test_fault_injection PRIVATE rteKernels)

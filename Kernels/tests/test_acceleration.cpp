@@ -12,6 +12,10 @@
 //  4. 2 slabs at K = 1 (the same sweeps as one rank) and 3 slabs at K = 4;
 //  5. the convergence table's error estimate against the true distance, accelerated;
 //  6. the bootstrap (negative source terms): accelerated and plain agree.
+// `rte_test_acceleration large [CUDA]` (Kernels.Acceleration.LargeGrid): albedo 0.99 on 192^3,
+// the grid where a correction solved by one conjugate-gradient step diverged (the safeguard
+// turned it off at iteration 7 and the iteration then took 543 sweeps, against 143 plain): at
+// most 60 iterations.
 // Every check prints its measured value next to its tolerance.
 #include "Check.h"
 
@@ -416,15 +420,62 @@ void CheckDeviceBytes()
   }
 }
 
+// albedo 0.99 on 192^3 (sigma_t = 1 /mm, 1 mm voxels): at most 60 accelerated iterations (plain
+// sweeps take 143 to 1e-5). With one CG step per correction the correction grew from iteration 5
+// on, the safeguard turned it off at 7 and the polluted iterate took 543 sweeps; with three it
+// shrinks for 20 corrections, then the safeguard still turns it off (a known limitation,
+// docs/Acceleration.md) and 16 plain sweeps finish: 36 in all, on the CPU and on CUDA alike.
+// No plain run (minutes on two cores): the iteration count is the check; the safeguard's
+// iteration is printed.
+int LargeGrid(const char* backendName)
+{
+  std::unique_ptr<rte::Backend> backend;
+  if (backendName)
+  {
+    const rte::BackendKind kind = rte::BackendKind::CUDA;
+    std::string note;
+    backend = rte::CreateBackend(kind, &note);
+    if (!backend || backend->Kind() != kind)
+      return rtetest::BackendUnavailable(backendName, note);
+  }
+  else
+    backend = rte::CreateCpuBackend(0);
+  std::printf("albedo 0.99, 192^3 on %s\n", backend->Description().c_str());
+  Run fast = Solve(*backend, rtetest::Cube(192, 1.0, 0.99), rte::IterationAcceleration::Synthetic, 1e-5, 2000);
+  if (!fast.ok)
+    return RTE_TEST_RESULT();
+  const rte::IterationReport& r = fast.r.report;
+  RTE_REPORT("albedo 0.99, 192^3: %d accelerated iterations (at most 60), %d corrections, %d CG "
+             "iterations, %.1f s; safeguard at iteration %d (0: never); %s",
+             r.iterations, r.accelerationSolves, r.accelerationCgIterations, r.seconds,
+             r.accelerationTurnedOffAt, r.accelerationNote.c_str());
+  RTE_CHECK(r.acceleration == rte::IterationAcceleration::Synthetic, "acceleration %s",
+            rte::IterationAccelerationName(r.acceleration));
+  RTE_CHECK(r.reason == rte::StopReason::Converged, "stopped: %s", rte::StopReasonName(r.reason));
+  RTE_CHECK(r.iterations <= 60, "%d accelerated iterations (at most 60)", r.iterations);
+  const std::size_t bad = Negatives(fast.r.radiance.data);
+  RTE_CHECK(bad == 0, "%zu negative or non-finite radiance values", bad);
+  return RTE_TEST_RESULT();
+}
+
 int main(int argc, char** argv)
 {
+  if (argc > 1 && !std::strcmp(argv[1], "large"))
+  {
+    if (argc > 2 && std::strcmp(argv[2], "CUDA"))
+    {
+      std::fprintf(stderr, "usage: rte_test_acceleration large [CUDA]\n");
+      return 2;
+    }
+    return LargeGrid(argc > 2 ? argv[2] : nullptr);
+  }
   if (argc > 1)
   {
     if (!std::strcmp(argv[1], "OpenCL"))
       return DeviceSide(rte::BackendKind::OpenCL);
     if (!std::strcmp(argv[1], "CUDA"))
       return DeviceSide(rte::BackendKind::CUDA);
-    std::fprintf(stderr, "usage: rte_test_acceleration [OpenCL|CUDA]\n");
+    std::fprintf(stderr, "usage: rte_test_acceleration [OpenCL|CUDA] | large [CUDA]\n");
     return 2;
   }
   CheckCoefficient();

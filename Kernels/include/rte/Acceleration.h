@@ -36,7 +36,7 @@
 // of A). A transport-corrected (similarity) iteration, g' = 0, would let it act there (issue 13).
 // A direction the correction would make negative is cut at 0 unless the source has negative
 // values (CorrectedRadiance says why).
-// A is symmetric positive definite; it is solved loosely (by default one conjugate-gradient step,
+// A is symmetric positive definite; it is solved loosely (one or three conjugate-gradient steps,
 // Tolerance / MaxIterations below: the next sweep corrects what is left), preconditioned by an
 // aggregation multigrid V-cycle that keeps the two sub-lattices apart on every level.
 #pragma once
@@ -91,10 +91,24 @@ constexpr double kSyntheticMaxAbsorptionOpacity = 0.2;
 // (solved on the device: SyntheticDevice); not on GPU slabs, where the correction is solved on
 // the host and the radiance moves through it layer by layer per corrected sweep.
 constexpr double kSyntheticMinActiveFraction = 0.01;
-// Auto's device-side correction on CUDA. Off until the CUDA path has run on a GPU
-// (Kernels.Acceleration.CUDA): it is compiled and shares its element loops
-// (rte/SyntheticKernels.h) and its driver (CorrectOn) with the OpenCL path, which runs and is
-// tested (PoCL), but no GPU could be had to run it. Diffusion synthetic uses it on CUDA.
+// Auto leaves the correction off on grids of more than this many points (128^3). Measured at
+// albedo 0.99, sigma_t h = 1, tolerance 1e-5, CPU backend (2026-12-22, BENCHMARKS.md): on the
+// development VM (2 threads) plain / accelerated time 1.3 at 64^3, 1.2 at 128^3, 0.8 at 192^3; on
+// the GPU host's 16 cores 0.25 at 256^3. On 192^3 and 256^3 the correction shrinks for 16-20
+// corrections, then grows and the safeguard turns it off (kSyntheticDivergenceGrowth), and the
+// set-up on the host (serial: about 8 s at 192^3 on the VM, 4.9 s at 256^3 on the GPU host) is
+// 40-100 sweeps' time.
+constexpr std::size_t kSyntheticAutoMaxPoints = std::size_t(128) * 128 * 128;
+// Above this many points the correction's solve takes three CG steps instead of one
+// (SyntheticAcceleration::MaxIterations says why).
+constexpr std::size_t kSyntheticLargeGridPoints = std::size_t(128) * 128 * 128;
+// Auto's device-side correction on CUDA: off. It has run on a GPU (an H200, 2026-12-22:
+// Kernels.Acceleration.CUDA passes, the same iterations as the CPU backend), but it does not pay
+// there: the operator and its multigrid are built on the host (the acceleration's time, nearly
+// constant in the iteration count, so mostly that set-up: 0.06 s at 64^3, 0.55 s at 128^3,
+// 4.9 s at 256^3), against plain sweeps of 0.07 ms (128x128x64) to 1 ms (256^3) on the device;
+// at albedo 0.99 on 64^3 the plain iteration reached the accelerated error in 0.3x its time
+// (BENCHMARKS.md). Diffusion synthetic uses it on CUDA.
 constexpr bool kSyntheticAutoOnCuda = false;
 
 // Host memory the acceleration needs per point of the whole grid (the 12-neighbour operator, its
@@ -219,8 +233,14 @@ public:
   // correction added to the radiance (device.Finish). Only scalars come back to the host.
   Status CorrectOn(SyntheticDevice& device, bool nonNegative, int* iterations);
   // The solve of A c' = r: conjugate gradients preconditioned by the V-cycle, to this relative
-  // residual or this many iterations. One iteration (one V-cycle, scaled) is the default: on 64^3
-  // at albedo 0.99 the outer iteration count is the same (17) with 1, 2 or 4, and 1 costs the least.
+  // residual or this many iterations. Create sets one on grids of at most
+  // kSyntheticLargeGridPoints points, three above. On 64^3 at albedo 0.99 the outer iteration
+  // count is the same (17) with 1, 2 or 4, one costs the least, and three let the residual of
+  // the hard cases' conservative cubes rise (Kernels.HardCases); on larger grids one or two
+  // leave an error in the correction that grows from one correction to the next (192^3 and
+  // 256^3 at albedo 0.99: the safeguard turned the correction off at iteration 7, and the
+  // polluted iterate then took 543 / 593 plain sweeps against 143 from the start; CPU and CUDA
+  // alike, 2026-12-22, BENCHMARKS.md), with three it shrinks for 16-20 corrections.
   double Tolerance = 1e-2;
   int MaxIterations = 1;
 
