@@ -1,7 +1,7 @@
 // rte_accel_bench -- plain against accelerated FCC iteration (issue 14): iterations, seconds and
 // the distance from the converged solution at a ladder of tolerances, per scene, in one run.
 //
-//   rte_accel_bench --backend CPU --json out.json [--scenes a050,a090,a099,a100,cloud,cloud256,cloud512,cube128,cube256]
+//   rte_accel_bench --backend CPU --json out.json [--scenes a050,a090,a099,a100,cloud,cloud256,cloud512,tissue,smoke,cube128,cube256]
 //
 // For every scene: InitialApproximation once; a reference iteration (plain, tolerance 1e-10);
 // then plain at 1e-4 ... 1e-8 and accelerated (Acceleration = Diffusion synthetic) at
@@ -11,12 +11,19 @@
 // --quick: the reference to 1e-8 and each method at 1e-5 only (large grids in a short lease);
 // --trace: the accelerated runs' residual and change every 10 iterations. Each accelerated run
 // prints its corrections, CG iterations and the acceleration's note (the safeguard's too).
+// --setup: only the host-side correction's own costs, per scene: building the operator and its
+// multigrid (SyntheticAcceleration::Create) and one correction (Correct, from a smooth change),
+// each the median of 5 runs; no iteration.
 #include "BenchCommon.h"
 
+#include "rte/Acceleration.h"
 #include "rte/Compare.h"
 #include "rte/Scenes.h"
 #include "rte/Stages.h"
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -45,6 +52,39 @@ rte::Scene SceneByName(const std::string& name, std::string& label)
     label = "Cloud 128x128x64 (demo scene)";
     return rte::MakeScene(rte::SceneKind::Cloud, o);
   }
+  if (name == "mixed")
+  {
+    // 64^3, albedo 0.99: sigma_t 1 with a void ball, a ball of sigma_t 20 and thin (0.1) layers,
+    // so that the correction covers part of the grid (its operator's rows meet inactive points)
+    const int n = 64;
+    o.dims = { { n, n, n } };
+    o.extinction = 1.0;
+    o.albedo = 0.99;
+    rte::Scene scene = rte::MakeScene(rte::SceneKind::HomogeneousCube, o);
+    scene.medium.extinction.assign(static_cast<std::size_t>(n) * n * n, 1.0f);
+    for (int k = 0; k < n; ++k)
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i)
+        {
+          float& st = scene.medium.extinction[(static_cast<std::size_t>(k) * n + j) * n + i];
+          const double v = (i - 20.0) * (i - 20.0) + (j - 40.0) * (j - 40.0) + (k - 30.0) * (k - 30.0);
+          const double w = (i - 44.0) * (i - 44.0) + (j - 20.0) * (j - 20.0) + (k - 36.0) * (k - 36.0);
+          if (v < 100.0)
+            st = 0.0f;
+          else if (w < 64.0)
+            st = 20.0f;
+          else if (k % 16 == 5 || k % 16 == 6)
+            st = 0.1f;
+        }
+    label = "mixed 64^3: void ball, dense ball, thin layers, albedo 0.99";
+    return scene;
+  }
+  if (name == "tissue" || name == "smoke")
+  {
+    // 128x128x64 like the cloud: three tissue layers with an absorbing inclusion, or a plume
+    label = name == "tissue" ? "Tissue phantom 128x128x64" : "Smoke plume 128x128x64";
+    return rte::MakeScene(name == "tissue" ? rte::SceneKind::TissuePhantom : rte::SceneKind::SmokePlume, o);
+  }
   if (name == "cloud256" || name == "cloud512")
   {
     const int n = name == "cloud256" ? 256 : 512;
@@ -71,7 +111,7 @@ rte::Scene SceneByName(const std::string& name, std::string& label)
   if (name != "a050" && name != "a090" && name != "a099" && name != "a100")
   {
     std::fprintf(stderr, "rte_accel_bench: unknown scene '%s' (a050, a090, a099, a100, cloud, cloud256, "
-                 "cloud512, cubeN for N = 8 ... 2048, e.g. cube128)\n", name.c_str());
+                 "cloud512, tissue, smoke, mixed, cubeN for N = 8 ... 2048, e.g. cube128)\n", name.c_str());
     std::exit(2);
   }
   const double a = name == "a050" ? 0.5 : name == "a090" ? 0.9 : name == "a099" ? 0.99 : 1.0;
@@ -88,6 +128,7 @@ int main(int argc, char** argv)
   std::string backendName = "CPU", json, scenes = "a050,a090,a099,a100,cloud";
   bool quick = false; // reference to 1e-8, each method at 1e-5 only (a large grid in a short lease)
   bool trace = false; // the accelerated runs' residual every 10 iterations
+  bool setupOnly = false; // the correction's set-up and one correction, timed
   double referenceTol = 0.0; // 0: 1e-10 (1e-8 with --quick)
   for (int i = 1; i < argc; ++i)
   {
@@ -102,12 +143,14 @@ int main(int argc, char** argv)
       quick = true;
     else if (a == "--trace")
       trace = true;
+    else if (a == "--setup")
+      setupOnly = true;
     else if (a == "--reference-tolerance" && i + 1 < argc)
       referenceTol = std::atof(argv[++i]);
     else
     {
       std::fprintf(stderr, "usage: rte_accel_bench [--backend CPU|OpenCL|CUDA] [--json FILE] [--scenes LIST] "
-                           "[--quick] [--trace] [--reference-tolerance T]\n");
+                           "[--quick] [--trace] [--setup] [--reference-tolerance T]\n");
       return 2;
     }
   }
@@ -126,6 +169,81 @@ int main(int argc, char** argv)
     const rte::Scene scene = SceneByName(name, label);
     rte::Problem problem;
     rte::Status st = rte::MakeProblem(scene, rte::Slab(), problem);
+    if (st && setupOnly)
+    {
+      // the set-up and one correction (a smooth change: one period of a cosine per axis)
+      std::vector<double> create, correct;
+      std::size_t active = 0;
+      unsigned long long hash = 1469598103934665603ull; // FNV-1a of the operator's flat arrays
+      int cgSteps = 0;
+      for (int run = 0; run < 5 && st; ++run)
+      {
+        std::unique_ptr<rte::SyntheticAcceleration> accel;
+        const auto t0 = std::chrono::steady_clock::now();
+        st = rte::SyntheticAcceleration::Create(problem, rte::IterationOptions().quadrature, 0, accel);
+        create.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        if (!st)
+          break;
+        active = accel->ActivePoints();
+        cgSteps = accel->MaxIterations;
+        if (run == 0)
+        {
+          // the operator's bits, to compare two builds (DeviceOperator's copy of every level)
+          const rte::SyntheticOperator* op = nullptr;
+          if (accel->DeviceOperator(op))
+          {
+            auto mix = [&hash](const void* data, std::size_t bytes) {
+              const unsigned char* c = static_cast<const unsigned char*>(data);
+              for (std::size_t i = 0; i < bytes; ++i)
+                hash = (hash ^ c[i]) * 1099511628211ull;
+            };
+            mix(op->G.data(), op->G.size() * sizeof(float));
+            mix(op->diag.data(), op->diag.size() * sizeof(float));
+            mix(op->active.data(), op->active.size() * sizeof(int));
+            for (const auto& c : op->levels)
+            {
+              mix(c.rowStart.data(), c.rowStart.size() * sizeof(int));
+              mix(c.col.data(), c.col.size() * sizeof(int));
+              mix(c.cond.data(), c.cond.size() * sizeof(float));
+              mix(c.diag.data(), c.diag.size() * sizeof(float));
+              mix(c.members.data(), c.members.size() * sizeof(int));
+            }
+            mix(op->coarsestInverse.data(), op->coarsestInverse.size() * sizeof(float));
+          }
+        }
+        const int* d = problem.grid.dims.data();
+        std::vector<double> change(accel->Points());
+        for (std::size_t p = 0; p < change.size(); ++p)
+        {
+          const double x = static_cast<double>(p % d[0]) / d[0];
+          const double y = static_cast<double>((p / d[0]) % d[1]) / d[1];
+          const double z = static_cast<double>(p / (static_cast<std::size_t>(d[0]) * d[1])) / d[2];
+          change[p] = 1.0 + std::cos(6.2831853 * x) * std::cos(6.2831853 * y) * std::cos(6.2831853 * z);
+        }
+        std::vector<float> correction;
+        const auto t1 = std::chrono::steady_clock::now();
+        st = accel->Correct(change, correction, nullptr);
+        correct.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count());
+      }
+      if (!st)
+      {
+        std::fprintf(stderr, "%s: %s\n", name.c_str(), st.message.c_str());
+        return 1;
+      }
+      std::sort(create.begin(), create.end());
+      std::sort(correct.begin(), correct.end());
+      std::printf("%s: %zu points (%zu with the correction), set-up %.4f s (%.4f-%.4f), one correction "
+                  "(%d CG step%s) %.4f s (%.4f-%.4f), medians of 5; operator hash %016llx\n", label.c_str(),
+                  problem.StoredPoints(), active, create[2], create.front(), create.back(), cgSteps,
+                  cgSteps == 1 ? "" : "s", correct[2], correct.front(), correct.back(), hash);
+      out << (firstScene ? "" : ", ") << "{\"scene\": \"" << name << "\", \"label\": \"" << label
+          << "\", \"points\": " << problem.StoredPoints() << ", \"setup_seconds_median\": " << create[2]
+          << ", \"setup_seconds_min\": " << create.front() << ", \"correct_seconds_median\": " << correct[2]
+          << ", \"correct_seconds_min\": " << correct.front() << ", \"cg_steps\": " << cgSteps
+          << ", \"operator_hash\": \"" << std::hex << hash << std::dec << "\"}";
+      firstScene = false;
+      continue;
+    }
     rte::InitialApproximationResult initial;
     if (st)
       st = rte::RunInitialApproximation(*backend, problem, rte::BuildMarchField(problem),

@@ -71,6 +71,8 @@ struct Level
   std::vector<std::int32_t> s, I, J, K;
   int dims[3] = { 0, 0, 0 };
   std::vector<std::int32_t> aggregate; // node -> node of the next level
+  std::vector<std::int64_t> memberStart; // the next level's nodes' members (Coarsen)
+  std::vector<std::int32_t> members;
   std::vector<double> x, b, r;
 
   void Apply(ThreadPool& pool, const std::vector<double>& in, std::vector<double>& out) const
@@ -138,10 +140,136 @@ struct Stencil
   }
 };
 
+// The members of each aggregate in increasing index order (a counting sort of `aggregate`;
+// entries < 0 belong to none).
+void GroupMembers(const std::vector<std::int32_t>& aggregate, std::size_t aggregates,
+                  std::vector<std::int64_t>& start, std::vector<std::int32_t>& members)
+{
+  start.assign(aggregates + 1, 0);
+  for (const std::int32_t a : aggregate)
+    if (a >= 0)
+      ++start[static_cast<std::size_t>(a) + 1];
+  for (std::size_t a = 0; a < aggregates; ++a)
+    start[a + 1] += start[a];
+  members.resize(static_cast<std::size_t>(start[aggregates]));
+  std::vector<std::int64_t> fill(start.begin(), start.end() - 1);
+  for (std::size_t i = 0; i < aggregate.size(); ++i)
+    if (aggregate[i] >= 0)
+      members[static_cast<std::size_t>(fill[aggregate[i]]++)] = static_cast<std::int32_t>(i);
+}
+
+// One coarse row under construction: the sums of the conductances towards each neighbouring
+// aggregate. A neighbour of aggregate (s, I, J, K) lies in a cell at most one away in each of I,
+// J, K (the lattice's steps move one cell, and so do the coarse levels' edges), so its sum has a
+// slot in a table of 27 x 2, ordered (K, J, I, s) as the aggregates' numbers are where every
+// point takes part; a neighbour outside that range (none in practice) goes to a list.
+struct RowBuilder
+{
+  const Level* c = nullptr;
+  std::int32_t I0 = 0, J0 = 0, K0 = 0;
+  std::int32_t id[54];
+  double sum[54];
+  std::vector<std::pair<std::int32_t, double>> entries; // the row, by Finish
+  std::vector<std::pair<std::int32_t, double>> other;
+
+  void Begin(const Level& level, std::size_t a)
+  {
+    this->c = &level;
+    this->I0 = level.I[a];
+    this->J0 = level.J[a];
+    this->K0 = level.K[a];
+    std::fill(this->id, this->id + 54, -1);
+    this->other.clear();
+  }
+  // b's place: sub-lattice sb, coarse cell (Ib, Jb, Kb)
+  void AddAt(std::int32_t b, int sb, int Ib, int Jb, int Kb, double v)
+  {
+    const int di = Ib - this->I0 + 1, dj = Jb - this->J0 + 1, dk = Kb - this->K0 + 1;
+    if (di >= 0 && di < 3 && dj >= 0 && dj < 3 && dk >= 0 && dk < 3 && sb >= 0 && sb < 2)
+    {
+      const int slot = ((dk * 3 + dj) * 3 + di) * 2 + sb;
+      if (this->id[slot] < 0)
+      {
+        this->id[slot] = b;
+        this->sum[slot] = v;
+      }
+      else
+        this->sum[slot] += v;
+      return;
+    }
+    auto it = std::find_if(this->other.begin(), this->other.end(),
+                           [b](const std::pair<std::int32_t, double>& x) { return x.first == b; });
+    if (it == this->other.end())
+      this->other.emplace_back(b, v);
+    else
+      it->second += v;
+  }
+  void Add(std::int32_t b, double v)
+  {
+    this->AddAt(b, this->c->s[b], this->c->I[b], this->c->J[b], this->c->K[b], v);
+  }
+  // the row in increasing neighbour order (each sum as it was added up: the order of the adds)
+  void Finish()
+  {
+    this->entries.clear();
+    for (int slot = 0; slot < 54; ++slot)
+      if (this->id[slot] >= 0)
+        this->entries.emplace_back(this->id[slot], this->sum[slot]);
+    this->entries.insert(this->entries.end(), this->other.begin(), this->other.end());
+    if (!std::is_sorted(this->entries.begin(), this->entries.end()))
+      std::sort(this->entries.begin(), this->entries.end());
+  }
+};
+
+// c's compressed rows: rowOf(a, row) adds aggregate a's off-diagonal conductances to `row` and
+// returns its absorption. In parallel over the aggregates, each row summed in its members' order
+// and the rows joined in aggregate order: the same bits on any number of threads.
+template <class RowOf>
+void BuildRows(ThreadPool& pool, Level& c, const RowOf& rowOf)
+{
+  const std::size_t grain = 2048;
+  const std::size_t chunks = (c.n + grain - 1) / grain;
+  std::vector<std::vector<std::int32_t>> cols(chunks);
+  std::vector<std::vector<float>> conds(chunks);
+  std::vector<RowBuilder> builders(static_cast<std::size_t>(std::max(1, pool.Size())));
+  c.rowStart.assign(c.n + 1, 0);
+  c.diag.assign(c.n, 0.0);
+  pool.ParallelFor(c.n, grain, [&](std::size_t a0, std::size_t a1, int worker) {
+    RowBuilder& row = builders[static_cast<std::size_t>(worker)];
+    std::vector<std::int32_t>& col = cols[a0 / grain];
+    std::vector<float>& cond = conds[a0 / grain];
+    for (std::size_t a = a0; a < a1; ++a)
+    {
+      row.Begin(c, a);
+      const double absorption = rowOf(a, row);
+      row.Finish();
+      double sumC = 0.0;
+      for (const auto& v : row.entries)
+      {
+        col.push_back(v.first);
+        cond.push_back(static_cast<float>(v.second));
+        sumC += static_cast<float>(v.second);
+      }
+      c.rowStart[a + 1] = static_cast<std::int64_t>(row.entries.size());
+      c.diag[a] = sumC + std::max(absorption, 0.0);
+    }
+  });
+  for (std::size_t a = 0; a < c.n; ++a)
+    c.rowStart[a + 1] += c.rowStart[a];
+  c.col.reserve(static_cast<std::size_t>(c.rowStart[c.n]));
+  c.cond.reserve(static_cast<std::size_t>(c.rowStart[c.n]));
+  for (std::size_t k = 0; k < chunks; ++k)
+  {
+    c.col.insert(c.col.end(), cols[k].begin(), cols[k].end());
+    c.cond.insert(c.cond.end(), conds[k].begin(), conds[k].end());
+  }
+}
+
 // Aggregate 2 x 2 x 2 cells of each sub-lattice into one coarse node; a coarse conductance is
 // half the sum of the fine ones between the two aggregates (as the diffusion solve's multigrid
-// does, rte/Diffusion.h), a coarse node keeps the sum of its fine nodes' absorption.
-Level Coarsen(Level& f)
+// does, rte/Diffusion.h), a coarse node keeps the sum of its fine nodes' absorption. Sets f's
+// aggregate map and member lists.
+Level Coarsen(ThreadPool& pool, Level& f)
 {
   Level c;
   c.dims[0] = (f.dims[0] + 1) / 2;
@@ -165,62 +293,33 @@ Level Coarsen(Level& f)
     }
     f.aggregate[i] = id[key];
   }
-  // members of each aggregate (counting sort)
-  std::vector<std::int64_t> start(c.n + 1, 0);
-  for (std::size_t i = 0; i < f.n; ++i)
-    ++start[f.aggregate[i] + 1];
-  for (std::size_t a = 0; a < c.n; ++a)
-    start[a + 1] += start[a];
-  std::vector<std::int32_t> members(f.n);
-  {
-    std::vector<std::int64_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t i = 0; i < f.n; ++i)
-      members[fill[f.aggregate[i]]++] = static_cast<std::int32_t>(i);
-  }
-  c.rowStart.assign(c.n + 1, 0);
-  c.diag.assign(c.n, 0.0);
-  std::vector<std::pair<std::int32_t, double>> row;
-  for (std::size_t a = 0; a < c.n; ++a)
-  {
-    row.clear();
+  GroupMembers(f.aggregate, c.n, f.memberStart, f.members);
+  BuildRows(pool, c, [&](std::size_t a, RowBuilder& row) {
     double absorption = 0.0;
-    for (std::int64_t m = start[a]; m < start[a + 1]; ++m)
+    for (std::int64_t m = f.memberStart[a]; m < f.memberStart[a + 1]; ++m)
     {
-      const std::int32_t i = members[m];
+      const std::int32_t i = f.members[static_cast<std::size_t>(m)];
       double sumG = 0.0;
       for (std::int64_t e = f.rowStart[i]; e < f.rowStart[i + 1]; ++e)
       {
         sumG += f.cond[e];
         const std::int32_t b = f.aggregate[f.col[e]];
-        if (b == static_cast<std::int32_t>(a))
-          continue;
-        auto it = std::find_if(row.begin(), row.end(),
-                               [b](const std::pair<std::int32_t, double>& v) { return v.first == b; });
-        if (it == row.end())
-          row.emplace_back(b, 0.5 * f.cond[e]);
-        else
-          it->second += 0.5 * f.cond[e];
+        if (b != static_cast<std::int32_t>(a))
+          row.Add(b, 0.5 * f.cond[e]);
       }
       absorption += f.diag[i] - sumG;
     }
-    std::sort(row.begin(), row.end());
-    double sumC = 0.0;
-    for (const auto& v : row)
-    {
-      c.col.push_back(v.first);
-      c.cond.push_back(static_cast<float>(v.second));
-      sumC += static_cast<float>(v.second);
-    }
-    c.rowStart[a + 1] = static_cast<std::int64_t>(c.col.size());
-    c.diag[a] = sumC + std::max(absorption, 0.0);
-  }
+    return absorption;
+  });
   return c;
 }
 
 
-// The first coarse level from the stencil: 2 x 2 x 2 cells of each sub-lattice per node.
-Level CoarsenStencil(const Stencil& f, const std::vector<std::uint8_t>& active,
-                     std::vector<std::int32_t>& aggregate)
+// The first coarse level from the stencil: 2 x 2 x 2 cells of each sub-lattice per node. Sets
+// the grid's aggregate map and member lists.
+Level CoarsenStencil(ThreadPool& pool, const Stencil& f, const std::vector<std::uint8_t>& active,
+                     std::vector<std::int32_t>& aggregate, std::vector<std::int64_t>& memberStart,
+                     std::vector<std::int32_t>& members)
 {
   Level c;
   c.dims[0] = (f.nx + 1) / 2;
@@ -250,30 +349,13 @@ Level CoarsenStencil(const Stencil& f, const std::vector<std::uint8_t>& active,
         aggregate[p] = id[key];
       }
   // the coarse rows, one aggregate at a time from its members
-  std::vector<std::int64_t> start(c.n + 1, 0);
-  for (std::size_t p = 0; p < f.n; ++p)
-    if (aggregate[p] >= 0)
-      ++start[aggregate[p] + 1];
-  for (std::size_t a = 0; a < c.n; ++a)
-    start[a + 1] += start[a];
-  std::vector<std::int64_t> members(static_cast<std::size_t>(start[c.n]));
-  {
-    std::vector<std::int64_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t p = 0; p < f.n; ++p)
-      if (aggregate[p] >= 0)
-        members[fill[aggregate[p]]++] = static_cast<std::int64_t>(p);
-  }
-  c.rowStart.assign(c.n + 1, 0);
-  c.diag.assign(c.n, 0.0);
-  std::vector<std::pair<std::int32_t, double>> row;
+  GroupMembers(aggregate, c.n, memberStart, members);
   const std::size_t layer = static_cast<std::size_t>(f.nx) * f.ny;
-  for (std::size_t a = 0; a < c.n; ++a)
-  {
-    row.clear();
+  BuildRows(pool, c, [&](std::size_t a, RowBuilder& row) {
     double absorption = 0.0;
-    for (std::int64_t mIndex = start[a]; mIndex < start[a + 1]; ++mIndex)
+    for (std::int64_t mIndex = memberStart[a]; mIndex < memberStart[a + 1]; ++mIndex)
     {
-      const std::size_t p = static_cast<std::size_t>(members[mIndex]);
+      const std::size_t p = static_cast<std::size_t>(members[static_cast<std::size_t>(mIndex)]);
       const int i = static_cast<int>(p % f.nx), j = static_cast<int>((p / f.nx) % f.ny),
                 k = static_cast<int>(p / layer);
       double sumG = 0.0;
@@ -281,37 +363,24 @@ Level CoarsenStencil(const Stencil& f, const std::vector<std::uint8_t>& active,
         for (int side = 0; side < 2; ++side)
         {
           const int sg = side ? -1 : 1;
-          const int qi = i + sg * f.off[m][0], qj = j + sg * f.off[m][1], qk = k + sg * f.off[m][2];
-          if (qi < 0 || qi >= f.nx || qj < 0 || qj >= f.ny || qk < 0 || qk >= f.nz)
-            continue;
-          const std::size_t q = side ? p - f.step[m] : p + f.step[m];
+          // a step that leaves the grid has G = 0 (BuildFineStencil), and the guard of G is 0
+          // too, so G > 0 means that the neighbour q exists
+          const std::ptrdiff_t q = side ? static_cast<std::ptrdiff_t>(p) - f.step[m]
+                                        : static_cast<std::ptrdiff_t>(p) + f.step[m];
           const double G = side ? f.G[m].v[q] : f.G[m].v[p];
           if (!(G > 0.0))
             continue;
           sumG += G;
-          const std::int32_t b = aggregate[q];
+          const std::int32_t b = aggregate[static_cast<std::size_t>(q)];
           if (b == static_cast<std::int32_t>(a) || b < 0)
             continue;
-          auto it = std::find_if(row.begin(), row.end(),
-                                 [b](const std::pair<std::int32_t, double>& v) { return v.first == b; });
-          if (it == row.end())
-            row.emplace_back(b, 0.5 * G);
-          else
-            it->second += 0.5 * G;
+          const int qi = i + sg * f.off[m][0], qj = j + sg * f.off[m][1], qk = k + sg * f.off[m][2];
+          row.AddAt(b, (qi + qj + qk) & 1, qi / 2, qj / 2, qk / 2, 0.5 * G);
         }
       absorption += f.diag.v[p] - sumG;
     }
-    std::sort(row.begin(), row.end());
-    double sumC = 0.0;
-    for (const auto& v : row)
-    {
-      c.col.push_back(v.first);
-      c.cond.push_back(static_cast<float>(v.second));
-      sumC += static_cast<float>(v.second);
-    }
-    c.rowStart[a + 1] = static_cast<std::int64_t>(c.col.size());
-    c.diag[a] = sumC + std::max(absorption, 0.0);
-  }
+    return absorption;
+  });
   return c;
 }
 
@@ -339,8 +408,14 @@ void Smooth(ThreadPool& pool, const Level& L, std::vector<double>& x, const std:
   for (int s = 0; s < sweeps; ++s)
   {
     L.Apply(pool, x, r);
-    for (std::size_t i = 0; i < L.n; ++i)
-      x[i] += omega * (b[i] - r[i]) / L.diag[i];
+    auto update = [&](std::size_t i0, std::size_t i1, int) {
+      for (std::size_t i = i0; i < i1; ++i)
+        x[i] += omega * (b[i] - r[i]) / L.diag[i];
+    };
+    if (L.n < 32768)
+      update(0, L.n, 0);
+    else
+      pool.ParallelFor(L.n, 8192, update);
   }
 }
 
@@ -356,6 +431,9 @@ struct SyntheticAcceleration::Impl
   std::vector<std::uint8_t> IsActive;
   Stencil Fine;
   std::vector<std::int32_t> FineAggregate;
+  std::vector<std::int64_t> FineMemberStart; // the grid points of each node of Levels[0]
+  std::vector<std::int32_t> FineMembers;
+  Padded WorkX, WorkR, WorkZ, WorkD, WorkAd; // Correct's vectors (guards zero)
   std::vector<Level> Levels; // coarse levels 1, 2, ...
   std::vector<double> Cholesky; // of the coarsest level, row-major lower triangle
   std::size_t CoarsestSize = 0;
@@ -377,46 +455,87 @@ struct SyntheticAcceleration::Impl
     D.assign(n, 0.0);
     sigma.assign(n, 0.0);
     this->IsActive.assign(n, 0);
-    for (std::size_t p = 0; p < n; ++p)
-    {
-      const float st = problem.extinction[p];
-      if (st > 0.0f)
-        ++this->MediumPoints;
-      float alpha3[3];
-      rtePlaneOpacities(st, stepLength, alpha3);
-      const double alpha = (alpha3[0] + alpha3[1] + alpha3[2]) / 3.0;
-      const double albedo = problem.albedo[p];
-      const double g = problem.isotropic ? 0.0
-        : (problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p]);
-      if (!(alpha * albedo * (1.0 - g) >= kSyntheticMinScatteringOpacity))
-        continue;
-      // the stable range of anisotropy (Acceleration.h: backward scattering never, forward
-      // scattering not in conservative media)
-      if (g < -kSyntheticMaxAnisotropy ||
-        (g > kSyntheticMaxAnisotropy && !(alpha * (1.0 - albedo) >= kSyntheticMinAbsorptionForward)))
-        continue;
-      float weight3[3];
-      rteInScatterWeights(rule, alpha3, weight3);
-      const double weight = (weight3[0] + weight3[1] + weight3[2]) / 3.0;
-      D[p] = LatticeDiffusionCoefficient(alpha, albedo, g, weight);
-      sigma[p] = alpha * (1.0 - albedo);
-      if (rule == RTE_INSCATTER_THICK)
+    // in parallel over chunks of points; the counts per chunk, added in chunk order
+    const std::size_t grain = 16384;
+    const std::size_t chunks = (n + grain - 1) / grain;
+    std::vector<std::size_t> medium(chunks, 0), active(chunks, 0), slow(chunks, 0);
+    this->Pool->ParallelFor(n, grain, [&](std::size_t p0, std::size_t p1, int) {
+      const std::size_t chunk = p0 / grain;
+      // the last point's inputs and outcome: a run of equal values (a homogeneous region) costs
+      // one evaluation
+      float lastSt = -1.0f, lastAlbedo = -1.0f, lastG = -2.0f;
+      double lastD = 0.0, lastSigma = 0.0;
+      bool lastActive = false;
+      for (std::size_t p = p0; p < p1; ++p)
       {
-        // ThickStep's sweep solves the isotropic self-coupling at each point
-        // (rteImplicitMeanStep): on the smooth isotropic modes its change is the Jacobi sweep's
-        // divided by f = 1 - a (1 - mean w) alpha, so its operator is A / f (exact where f is
-        // locally constant, which keeps A symmetric)
-        const double f = 1.0 - albedo * (1.0 - weight) * alpha;
-        if (f > 0.0)
+        const float st = problem.extinction[p];
+        if (st > 0.0f)
+          ++medium[chunk];
+        const float albedoIn = problem.albedo[p];
+        const float gIn = problem.isotropic ? 0.0f
+          : (problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p]);
+        if (st == lastSt && albedoIn == lastAlbedo && gIn == lastG)
         {
-          D[p] /= f;
-          sigma[p] /= f;
+          if (lastActive)
+          {
+            D[p] = lastD;
+            sigma[p] = lastSigma;
+            this->IsActive[p] = 1;
+            ++active[chunk];
+            if (lastSigma <= kSyntheticMaxAbsorptionOpacity)
+              ++slow[chunk];
+          }
+          continue;
         }
+        lastSt = st;
+        lastAlbedo = albedoIn;
+        lastG = gIn;
+        lastActive = false;
+        float alpha3[3];
+        rtePlaneOpacities(st, stepLength, alpha3);
+        const double alpha = (alpha3[0] + alpha3[1] + alpha3[2]) / 3.0;
+        const double albedo = problem.albedo[p];
+        const double g = problem.isotropic ? 0.0
+          : (problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p]);
+        if (!(alpha * albedo * (1.0 - g) >= kSyntheticMinScatteringOpacity))
+          continue;
+        // the stable range of anisotropy (Acceleration.h: backward scattering never, forward
+        // scattering not in conservative media)
+        if (g < -kSyntheticMaxAnisotropy ||
+          (g > kSyntheticMaxAnisotropy && !(alpha * (1.0 - albedo) >= kSyntheticMinAbsorptionForward)))
+          continue;
+        float weight3[3];
+        rteInScatterWeights(rule, alpha3, weight3);
+        const double weight = (weight3[0] + weight3[1] + weight3[2]) / 3.0;
+        D[p] = LatticeDiffusionCoefficient(alpha, albedo, g, weight);
+        sigma[p] = alpha * (1.0 - albedo);
+        if (rule == RTE_INSCATTER_THICK)
+        {
+          // ThickStep's sweep solves the isotropic self-coupling at each point
+          // (rteImplicitMeanStep): on the smooth isotropic modes its change is the Jacobi sweep's
+          // divided by f = 1 - a (1 - mean w) alpha, so its operator is A / f (exact where f is
+          // locally constant, which keeps A symmetric)
+          const double f = 1.0 - albedo * (1.0 - weight) * alpha;
+          if (f > 0.0)
+          {
+            D[p] /= f;
+            sigma[p] /= f;
+          }
+        }
+        this->IsActive[p] = 1;
+        lastActive = true;
+        lastD = D[p];
+        lastSigma = sigma[p];
+        ++active[chunk];
+        if (sigma[p] <= kSyntheticMaxAbsorptionOpacity)
+          ++slow[chunk];
       }
-      this->IsActive[p] = 1;
-      ++this->Active;
-      if (sigma[p] <= kSyntheticMaxAbsorptionOpacity)
-        ++this->Slow;
+    });
+    for (std::size_t c = 0; c < chunks; ++c)
+    {
+      this->MediumPoints += medium[c];
+      this->Active += active[c];
+      this->Slow += slow[c];
     }
   }
 
@@ -442,34 +561,37 @@ struct SyntheticAcceleration::Impl
     for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
       F.G[m].Assign(n, F.guard);
     F.diag.Assign(n, F.guard, 1.0f);
-    for (int k = 0; k < lat.nz; ++k)
-      for (int j = 0; j < lat.ny; ++j)
-        for (int i = 0; i < lat.nx; ++i)
-        {
-          const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
-          if (!this->IsActive[p])
-            continue;
-          double diag = sigma[p];
-          for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
-            for (int side = 0; side < 2; ++side)
-            {
-              const int sg = side ? -1 : 1;
-              const int qi = i + sg * F.off[m][0], qj = j + sg * F.off[m][1], qk = k + sg * F.off[m][2];
-              double G = 0.25 * D[p];
-              if (qi >= 0 && qi < lat.nx && qj >= 0 && qj < lat.ny && qk >= 0 && qk < lat.nz)
+    // layer by layer in parallel: each point writes only its own diagonal and lower-end steps
+    this->Pool->ParallelFor(static_cast<std::size_t>(lat.nz), 1, [&](std::size_t k0, std::size_t k1, int) {
+      for (int k = static_cast<int>(k0); k < static_cast<int>(k1); ++k)
+        for (int j = 0; j < lat.ny; ++j)
+          for (int i = 0; i < lat.nx; ++i)
+          {
+            const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+            if (!this->IsActive[p])
+              continue;
+            double diag = sigma[p];
+            for (int m = 0; m < RTE_NUM_DIRS / 2; ++m)
+              for (int side = 0; side < 2; ++side)
               {
-                const std::size_t q = side ? p - F.step[m] : p + F.step[m];
-                if (this->IsActive[q])
+                const int sg = side ? -1 : 1;
+                const int qi = i + sg * F.off[m][0], qj = j + sg * F.off[m][1], qk = k + sg * F.off[m][2];
+                double G = 0.25 * D[p];
+                if (qi >= 0 && qi < lat.nx && qj >= 0 && qj < lat.ny && qk >= 0 && qk < lat.nz)
                 {
-                  G = 0.25 * 2.0 * D[p] * D[q] / (D[p] + D[q]);
-                  if (!side)
-                    F.G[m].v[p] = static_cast<float>(G);
+                  const std::size_t q = side ? p - F.step[m] : p + F.step[m];
+                  if (this->IsActive[q])
+                  {
+                    G = 0.25 * 2.0 * D[p] * D[q] / (D[p] + D[q]);
+                    if (!side)
+                      F.G[m].v[p] = static_cast<float>(G);
+                  }
                 }
+                diag += G;
               }
-              diag += G;
-            }
-          F.diag.v[p] = static_cast<float>(diag);
-        }
+            F.diag.v[p] = static_cast<float>(diag);
+          }
+    });
     F.x.Assign(n, F.guard);
     F.b.Assign(n, F.guard);
     F.r.Assign(n, F.guard);
@@ -480,12 +602,13 @@ struct SyntheticAcceleration::Impl
     // coarse levels down to a dense solve of at most 256 nodes (its Cholesky factor: 6e6 flops)
     if (this->Active > 256)
     {
-      this->Levels.push_back(CoarsenStencil(this->Fine, this->IsActive, this->FineAggregate));
+      this->Levels.push_back(CoarsenStencil(*this->Pool, this->Fine, this->IsActive, this->FineAggregate,
+                                            this->FineMemberStart, this->FineMembers));
       while (this->Levels.back().n > 256)
       {
         Level& f = this->Levels.back();
         const std::size_t before = f.n;
-        Level c = Coarsen(f);
+        Level c = Coarsen(*this->Pool, f);
         if (c.n >= before)
           break;
         this->Levels.push_back(std::move(c));
@@ -571,12 +694,24 @@ struct SyntheticAcceleration::Impl
     Smooth(*this->Pool, L, L.x, L.b, L.r, this->CoarseSweeps);
     L.Apply(*this->Pool, L.x, L.r);
     Level& C = this->Levels[l + 1];
-    std::fill(C.b.begin(), C.b.end(), 0.0);
-    for (std::size_t i = 0; i < L.n; ++i)
-      C.b[L.aggregate[i]] += L.b[i] - L.r[i];
+    // restriction: each coarse node sums its members in index order (as a loop over i would)
+    this->ForRange(C.n, 4096, [&](std::size_t a0, std::size_t a1) {
+      for (std::size_t a = a0; a < a1; ++a)
+      {
+        double v = 0.0;
+        for (std::int64_t m = L.memberStart[a]; m < L.memberStart[a + 1]; ++m)
+        {
+          const std::size_t i = static_cast<std::size_t>(L.members[static_cast<std::size_t>(m)]);
+          v += L.b[i] - L.r[i];
+        }
+        C.b[a] = v;
+      }
+    });
     this->CycleCoarse(l + 1);
-    for (std::size_t i = 0; i < L.n; ++i)
-      L.x[i] += C.x[L.aggregate[i]];
+    this->ForRange(L.n, 8192, [&](std::size_t i0, std::size_t i1) {
+      for (std::size_t i = i0; i < i1; ++i)
+        L.x[i] += C.x[L.aggregate[i]];
+    });
     Smooth(*this->Pool, L, L.x, L.b, L.r, this->CoarseSweeps);
   }
 
@@ -595,25 +730,58 @@ struct SyntheticAcceleration::Impl
     Smooth(*this->Pool, F, this->FineSweeps);
     F.Apply(*this->Pool, F.x.v, F.r.v);
     Level& C = this->Levels[0];
-    std::fill(C.b.begin(), C.b.end(), 0.0);
-    for (std::size_t p = 0; p < F.n; ++p)
-      if (this->FineAggregate[p] >= 0)
-        C.b[this->FineAggregate[p]] += F.b.v[p] - F.r.v[p];
+    this->ForRange(C.n, 4096, [&](std::size_t a0, std::size_t a1) {
+      for (std::size_t a = a0; a < a1; ++a)
+      {
+        double v = 0.0;
+        for (std::int64_t m = this->FineMemberStart[a]; m < this->FineMemberStart[a + 1]; ++m)
+        {
+          const std::size_t p = static_cast<std::size_t>(this->FineMembers[static_cast<std::size_t>(m)]);
+          v += F.b.v[p] - F.r.v[p];
+        }
+        C.b[a] = v;
+      }
+    });
     this->CycleCoarse(0);
-    for (std::size_t p = 0; p < F.n; ++p)
-      if (this->FineAggregate[p] >= 0)
-        F.x.v[p] += static_cast<float>(C.x[this->FineAggregate[p]]);
+    const std::int32_t* agg = this->FineAggregate.data();
+    this->ForRange(F.n, 16384, [&](std::size_t p0, std::size_t p1) {
+      for (std::size_t p = p0; p < p1; ++p)
+        if (agg[p] >= 0)
+          F.x.v[p] += static_cast<float>(C.x[agg[p]]);
+    });
     Smooth(*this->Pool, F, this->FineSweeps);
     std::copy(F.x.v, F.x.v + F.n, out);
   }
 
-  double Dot(const float* a, const float* b, std::size_t n) const
+  // fn(begin, end) over [0, n) in chunks of `grain`, on the pool's threads from 32768 indices
+  template <class Fn>
+  void ForRange(std::size_t n, std::size_t grain, const Fn& fn)
   {
+    if (n < 32768)
+      fn(0, n);
+    else
+      this->Pool->ParallelFor(n, grain, [&](std::size_t b0, std::size_t b1, int) { fn(b0, b1); });
+  }
+
+  // sum_i a[i] b[i] in double: per chunk of kDotGrain, then in chunk order (the same bits on
+  // any number of threads)
+  static constexpr std::size_t kDotGrain = 16384;
+  double Dot(const float* a, const float* b, std::size_t n)
+  {
+    const std::size_t chunks = (n + kDotGrain - 1) / kDotGrain;
+    this->DotParts.assign(chunks, 0.0);
+    this->Pool->ParallelFor(n, kDotGrain, [&](std::size_t b0, std::size_t b1, int) {
+      double s = 0.0;
+      for (std::size_t i = b0; i < b1; ++i)
+        s += static_cast<double>(a[i]) * b[i];
+      this->DotParts[b0 / kDotGrain] = s;
+    });
     double s = 0.0;
-    for (std::size_t i = 0; i < n; ++i)
-      s += static_cast<double>(a[i]) * b[i];
+    for (const double v : this->DotParts)
+      s += v;
     return s;
   }
+  std::vector<double> DotParts;
 
   double Dot(const std::vector<double>& a, const std::vector<double>& b) const
   {
@@ -707,16 +875,30 @@ Status SyntheticAcceleration::Correct(const std::vector<double>& meanChange,
   if (I.Active == 0)
     return Status::Success();
   const std::size_t n = I.Points;
-  Padded x, r, z, d, Ad;
-  x.Assign(n, I.Fine.guard);
-  r.Assign(n, I.Fine.guard);
-  z.Assign(n, I.Fine.guard);
-  d.Assign(n, I.Fine.guard);
-  Ad.Assign(n, I.Fine.guard);
-  for (std::size_t p = 0; p < n; ++p)
-    if (I.IsActive[p])
-      r.v[p] = static_cast<float>(meanChange[p]);
-  const double bNorm = std::sqrt(I.Dot(r.v, r.v, n));
+  // the work vectors persist between corrections (their guards stay zero: nothing writes there)
+  if (I.WorkX.store.size() != n + 2 * I.Fine.guard)
+  {
+    I.WorkX.Assign(n, I.Fine.guard);
+    I.WorkR.Assign(n, I.Fine.guard);
+    I.WorkZ.Assign(n, I.Fine.guard);
+    I.WorkD.Assign(n, I.Fine.guard);
+    I.WorkAd.Assign(n, I.Fine.guard);
+  }
+  float* x = I.WorkX.v;
+  float* r = I.WorkR.v;
+  float* z = I.WorkZ.v;
+  float* d = I.WorkD.v;
+  float* Ad = I.WorkAd.v;
+  const std::uint8_t* active = I.IsActive.data();
+  const double* change = meanChange.data();
+  I.ForRange(n, 16384, [&](std::size_t p0, std::size_t p1) {
+    for (std::size_t p = p0; p < p1; ++p)
+    {
+      x[p] = 0.0f;
+      r[p] = active[p] ? static_cast<float>(change[p]) : 0.0f;
+    }
+  });
+  const double bNorm = std::sqrt(I.Dot(r, r, n));
   if (!std::isfinite(bNorm))
   {
     return Status::Error(ErrorCode::InvalidState,
@@ -727,37 +909,44 @@ Status SyntheticAcceleration::Correct(const std::vector<double>& meanChange,
   // conjugate gradients preconditioned by the V-cycle, to a loose tolerance: the next sweep
   // corrects what the correction leaves
   const int maxIt = this->MaxIterations;
-  I.Cycle(r.v, z.v);
-  std::copy(z.v, z.v + n, d.v);
-  double rz = I.Dot(r.v, z.v, n);
+  I.Cycle(r, z);
+  std::copy(z, z + n, d);
+  double rz = I.Dot(r, z, n);
   int it = 0;
   for (; it < maxIt; ++it)
   {
-    I.Fine.Apply(*I.Pool, d.v, Ad.v);
-    const float alpha = static_cast<float>(rz / I.Dot(d.v, Ad.v, n));
-    for (std::size_t i = 0; i < n; ++i)
-    {
-      x.v[i] += alpha * d.v[i];
-      r.v[i] -= alpha * Ad.v[i];
-    }
-    if (std::sqrt(I.Dot(r.v, r.v, n)) <= this->Tolerance * bNorm || it + 1 == maxIt)
+    I.Fine.Apply(*I.Pool, d, Ad);
+    const float alpha = static_cast<float>(rz / I.Dot(d, Ad, n));
+    I.ForRange(n, 16384, [&](std::size_t p0, std::size_t p1) {
+      for (std::size_t i = p0; i < p1; ++i)
+      {
+        x[i] += alpha * d[i];
+        r[i] -= alpha * Ad[i];
+      }
+    });
+    if (it + 1 == maxIt || std::sqrt(I.Dot(r, r, n)) <= this->Tolerance * bNorm)
     {
       ++it;
       break;
     }
-    I.Cycle(r.v, z.v);
-    const double rzNew = I.Dot(r.v, z.v, n);
+    I.Cycle(r, z);
+    const double rzNew = I.Dot(r, z, n);
     const float beta = static_cast<float>(rzNew / rz);
     rz = rzNew;
-    for (std::size_t i = 0; i < n; ++i)
-      d.v[i] = z.v[i] + beta * d.v[i];
+    I.ForRange(n, 16384, [&](std::size_t p0, std::size_t p1) {
+      for (std::size_t i = p0; i < p1; ++i)
+        d[i] = z[i] + beta * d[i];
+    });
   }
   if (iterations)
     *iterations = it;
   // c = A^-1 r - r
-  for (std::size_t p = 0; p < n; ++p)
-    if (I.IsActive[p])
-      correction[p] = static_cast<float>(x.v[p] - meanChange[p]);
+  float* out = correction.data();
+  I.ForRange(n, 16384, [&](std::size_t p0, std::size_t p1) {
+    for (std::size_t p = p0; p < p1; ++p)
+      if (active[p])
+        out[p] = static_cast<float>(x[p] - change[p]);
+  });
   return Status::Success();
 }
 

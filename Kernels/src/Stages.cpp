@@ -1052,7 +1052,11 @@ private:
     Status s = failedHere ? Status::Error(ErrorCode::BackendError, "a sweep failed") : Status::Success();
     if (s)
       s = this->Session->MeanRadiance(this->MeanAfter);
-    this->MeanChange.assign(all + 1, 0.0);
+    // one rank owns every point: each value is written below, so no zeroing first
+    if (this->Distributed)
+      this->MeanChange.assign(all + 1, 0.0);
+    else
+      this->MeanChange.resize(all + 1);
     if (s)
       for (int k = this->Lat.kBegin; k < this->Lat.kEnd; ++k)
         for (std::size_t q = 0; q < layer; ++q)
@@ -1078,16 +1082,22 @@ private:
     s = this->Accel->Correct(this->MeanChange, this->CorrectionGlobal, &cg);
     if (!s)
       return s; // the same outcome on every rank: the same data
-    this->CorrectionStored.assign(this->P.StoredPoints(), 0.0f);
-    for (int k = 0; k < this->Lat.nz; ++k)
-      for (std::size_t q = 0; q < layer; ++q)
-        this->CorrectionStored[static_cast<std::size_t>(k) * layer + q] =
-          this->CorrectionGlobal[static_cast<std::size_t>(k + this->Lat.kGlobal) * layer + q];
-    s = this->Session->AddIsotropic(this->CorrectionStored, this->SourceNonNegative);
+    // the stored layers' part of the correction (on one rank: all of it, as it is)
+    const std::vector<float>* stored = &this->CorrectionGlobal;
+    if (this->Distributed || this->P.StoredPoints() != all)
+    {
+      this->CorrectionStored.assign(this->P.StoredPoints(), 0.0f);
+      for (int k = 0; k < this->Lat.nz; ++k)
+        for (std::size_t q = 0; q < layer; ++q)
+          this->CorrectionStored[static_cast<std::size_t>(k) * layer + q] =
+            this->CorrectionGlobal[static_cast<std::size_t>(k + this->Lat.kGlobal) * layer + q];
+      stored = &this->CorrectionStored;
+    }
+    s = this->Session->AddIsotropic(*stored, this->SourceNonNegative);
     // the mean the next sweep starts from, when it is the next one accelerated
     this->MeanBefore.swap(this->MeanAfter);
     for (std::size_t p = 0; p < this->MeanBefore.size(); ++p)
-      this->MeanBefore[p] += this->CorrectionStored[p];
+      this->MeanBefore[p] += (*stored)[p];
     this->HaveMeanBefore = true;
     ++report.accelerationSolves;
     report.accelerationCgIterations += cg;

@@ -96,8 +96,8 @@ constexpr double kSyntheticMinActiveFraction = 0.01;
 // development VM (2 threads) plain / accelerated time 1.3 at 64^3, 1.2 at 128^3, 0.8 at 192^3; on
 // the GPU host's 16 cores 0.25 at 256^3. On 192^3 and 256^3 the correction shrinks for 16-20
 // corrections, then grows and the safeguard turns it off (kSyntheticDivergenceGrowth), and the
-// set-up on the host (serial: about 8 s at 192^3 on the VM, 4.9 s at 256^3 on the GPU host) is
-// 40-100 sweeps' time.
+// set-up on the host (4.9 s at 256^3 on the GPU host's one core, before it ran on the pool's
+// threads; 0.51-0.77 s at 128^3 on the VM's 2 threads since) is 40-100 sweeps' time.
 constexpr std::size_t kSyntheticAutoMaxPoints = std::size_t(128) * 128 * 128;
 // Above this many points the correction's solve takes three CG steps instead of one
 // (SyntheticAcceleration::MaxIterations says why).
