@@ -105,8 +105,9 @@ constexpr std::size_t kSyntheticLargeGridPoints = std::size_t(128) * 128 * 128;
 // Auto's device-side correction on CUDA: off. It has run on a GPU (an H200, 2026-12-22:
 // Kernels.Acceleration.CUDA passes, the same iterations as the CPU backend), but it does not pay
 // there: the operator and its multigrid are built on the host (the acceleration's time, nearly
-// constant in the iteration count, so mostly that set-up: 0.06 s at 64^3, 0.55 s at 128^3,
-// 4.9 s at 256^3), against plain sweeps of 0.07 ms (128x128x64) to 1 ms (256^3) on the device;
+// constant in the iteration count, so mostly that set-up, serial then: 0.06 s at 64^3, 0.55 s at
+// 128^3, 4.9 s at 256^3; on the thread pool since, a third less on the VM's 2 threads, not
+// re-measured on a GPU host), against plain sweeps of 0.07 ms (128x128x64) to 1 ms (256^3) on the device;
 // at albedo 0.99 on 64^3 the plain iteration reached the accelerated error in 0.3x its time
 // (BENCHMARKS.md). Diffusion synthetic uses it on CUDA.
 constexpr bool kSyntheticAutoOnCuda = false;
