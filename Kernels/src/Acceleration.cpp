@@ -783,13 +783,6 @@ struct SyntheticAcceleration::Impl
   }
   std::vector<double> DotParts;
 
-  double Dot(const std::vector<double>& a, const std::vector<double>& b) const
-  {
-    double s = 0.0;
-    for (std::size_t i = 0; i < a.size(); ++i)
-      s += a[i] * b[i];
-    return s;
-  }
 };
 
 SyntheticAcceleration::SyntheticAcceleration()
@@ -1010,17 +1003,11 @@ Status SyntheticAcceleration::DeviceOperator(const SyntheticOperator*& out)
       for (std::size_t i = 0; i < fineN; ++i)
         c.parentAggregate[i] = l == 0 ? (I.IsActive[i] ? I.FineAggregate[i] : -1)
                                       : I.Levels[l - 1].aggregate[i];
-      c.memberStart.assign(L.n + 1, 0);
-      for (int a : c.parentAggregate)
-        if (a >= 0)
-          ++c.memberStart[a + 1];
-      for (std::size_t a = 0; a < L.n; ++a)
-        c.memberStart[a + 1] += c.memberStart[a];
-      c.members.resize(static_cast<std::size_t>(c.memberStart[L.n]));
-      std::vector<int> fill(c.memberStart.begin(), c.memberStart.end() - 1);
-      for (std::size_t i = 0; i < fineN; ++i)
-        if (c.parentAggregate[i] >= 0)
-          c.members[fill[c.parentAggregate[i]]++] = static_cast<int>(i);
+      // the member lists the host's restriction uses (GroupMembers: increasing index order)
+      const std::vector<std::int64_t>& start = l == 0 ? I.FineMemberStart : I.Levels[l - 1].memberStart;
+      const std::vector<std::int32_t>& members = l == 0 ? I.FineMembers : I.Levels[l - 1].members;
+      c.memberStart.assign(start.begin(), start.end());
+      c.members.assign(members.begin(), members.end());
       op->levels.push_back(std::move(c));
     }
     if (!I.Levels.empty())
