@@ -44,6 +44,13 @@ double LatticeDiffusionCoefficient(double alpha, double albedo, double g, double
 namespace
 {
 
+// The correction's element loops and dot products run on the pool's threads from this many
+// points, on one thread below: at 64^3 (262144 points) the threads gave nothing per correction
+// on the VM's 2 cores, and with the cores busy with another job the build whose loops were all
+// parallel took 0.71-0.89 s of acceleration for 17 corrections against 0.47-0.62 s for the
+// serial one (set-up included, 2026-12-22); at 128^3 they saved a fifth (BENCHMARKS.md).
+constexpr std::size_t kParallelLoopPoints = std::size_t(1) << 20;
+
 int Threads(int requested)
 {
   if (requested > 0)
@@ -412,7 +419,7 @@ void Smooth(ThreadPool& pool, const Level& L, std::vector<double>& x, const std:
       for (std::size_t i = i0; i < i1; ++i)
         x[i] += omega * (b[i] - r[i]) / L.diag[i];
     };
-    if (L.n < 32768)
+    if (L.n < kParallelLoopPoints)
       update(0, L.n, 0);
     else
       pool.ParallelFor(L.n, 8192, update);
@@ -753,11 +760,12 @@ struct SyntheticAcceleration::Impl
     std::copy(F.x.v, F.x.v + F.n, out);
   }
 
-  // fn(begin, end) over [0, n) in chunks of `grain`, on the pool's threads from 32768 indices
+  // fn(begin, end) over [0, n) in chunks of `grain`, on the pool's threads from
+  // kParallelLoopPoints indices
   template <class Fn>
   void ForRange(std::size_t n, std::size_t grain, const Fn& fn)
   {
-    if (n < 32768)
+    if (n < kParallelLoopPoints)
       fn(0, n);
     else
       this->Pool->ParallelFor(n, grain, [&](std::size_t b0, std::size_t b1, int) { fn(b0, b1); });
@@ -770,12 +778,18 @@ struct SyntheticAcceleration::Impl
   {
     const std::size_t chunks = (n + kDotGrain - 1) / kDotGrain;
     this->DotParts.assign(chunks, 0.0);
-    this->Pool->ParallelFor(n, kDotGrain, [&](std::size_t b0, std::size_t b1, int) {
+    auto part = [&](std::size_t b0, std::size_t b1, int) {
       double s = 0.0;
       for (std::size_t i = b0; i < b1; ++i)
         s += static_cast<double>(a[i]) * b[i];
       this->DotParts[b0 / kDotGrain] = s;
-    });
+    };
+    // the same chunks whether on one thread or many: the same bits
+    if (n < kParallelLoopPoints)
+      for (std::size_t b0 = 0; b0 < n; b0 += kDotGrain)
+        part(b0, std::min(n, b0 + kDotGrain), 0);
+    else
+      this->Pool->ParallelFor(n, kDotGrain, part);
     double s = 0.0;
     for (const double v : this->DotParts)
       s += v;
