@@ -8,6 +8,8 @@
 //             [--iterations N] [--render WxH] [--json out.json] [--threads N]
 //             [--quadrature thick|midpoint|upstream]  (the in-scatter rule; default thick, the
 //             solver's default: the bare sweep and RunFCCIteration both run it)
+//             [--near-light-cells N]  (InitialApproximation's near-light scattering: default -1,
+//             off, the core's default; the filters and rte_solve default to 0)
 //
 // Bytes moved per iteration are counted as the minimum traffic of one Jacobi sweep: every
 // radiance value read once and written once, the source read once and the medium read once
@@ -74,6 +76,7 @@ int main(int argc, char** argv)
   double maxCpuPoints = 2.0e7; // the CPU backends skip larger grids (minutes of ray marching)
   rte::InScatterQuadrature quadrature = rte::IterationOptions().quadrature;
   std::string quadratureName = "thick";
+  rte::InitialApproximationOptions initOptions; // the core's defaults (near-light scattering off)
   for (int i = 1; i < argc; ++i)
   {
     std::string a = argv[i];
@@ -90,6 +93,8 @@ int main(int argc, char** argv)
       jsonPath = next();
     else if (a == "--threads")
       threads = std::atoi(next().c_str());
+    else if (a == "--near-light-cells")
+      initOptions.nearLightCells = std::atoi(next().c_str());
     else if (a == "--max-cpu-points")
       maxCpuPoints = std::atof(next().c_str());
     else if (a == "--quadrature")
@@ -174,7 +179,7 @@ int main(int argc, char** argv)
       const std::vector<float> march = rte::BuildMarchField(problem);
       rte::InitialApproximationResult init;
       auto t0 = Clock::now();
-      st = rte::RunInitialApproximation(*backend, problem, march, rte::InitialApproximationOptions(), init);
+      st = rte::RunInitialApproximation(*backend, problem, march, initOptions, init);
       auto t1 = Clock::now();
       if (!st)
       {
@@ -182,6 +187,12 @@ int main(int argc, char** argv)
         return 1;
       }
       const double initMs = 1000.0 * Seconds(t0, t1);
+      std::printf("%-8s %4dx%4dx%4d InitialApproximation: march %.1f ms, collided source %.1f ms, "
+                  "media guess %.1f ms (diffusion solve %.1f ms, %d CG iterations), other %.1f ms\n",
+                  rte::BackendKindName(kind), z.nx, z.ny, z.nz, 1000.0 * init.marchSeconds,
+                  1000.0 * init.collidedSeconds, 1000.0 * init.guessSeconds,
+                  1000.0 * init.diffusionSeconds, init.diffusionIterations,
+                  initMs - 1000.0 * (init.marchSeconds + init.collidedSeconds + init.guessSeconds));
 
       std::unique_ptr<rte::IterationSession> session;
       st = backend->CreateIteration(problem, init.source, init.mediaRadiance,
@@ -256,7 +267,13 @@ int main(int argc, char** argv)
       first = false;
       json << "    {\"backend\": \"" << rte::BackendKindName(kind) << "\", \"device\": \""
            << backend->Description() << "\", \"grid\": [" << z.nx << ", " << z.ny << ", " << z.nz
-           << "], \"initial_approximation_ms\": " << initMs << ", \"iteration_ms\": " << iterMs
+           << "], \"initial_approximation_ms\": " << initMs
+           << ", \"initial_approximation_parts_ms\": {\"march\": " << 1000.0 * init.marchSeconds
+           << ", \"collided_source\": " << 1000.0 * init.collidedSeconds
+           << ", \"media_guess\": " << 1000.0 * init.guessSeconds
+           << ", \"diffusion_solve\": " << 1000.0 * init.diffusionSeconds
+           << ", \"diffusion_iterations\": " << init.diffusionIterations << "}"
+           << ", \"iteration_ms\": " << iterMs
            << ", \"iteration_with_residual_ms\": " << iterResidualMs
            << ", \"fcc_iteration_ms\": " << fccResidualEach
            << ", \"fcc_iteration_residual10_ms\": " << fccResidual10

@@ -517,11 +517,15 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   // on a whole grid (a slab's solve may not come: ApplyMediaGuess), or it is zero
   run.directTermOnly = StoresWholeGrid(problem) &&
     (!run.diffusionGuess || run.guess == MediaGuess::Diffusion || run.bootstrap);
+  result.marchSeconds = result.collidedSeconds = result.guessSeconds = 0.0;
+  Clock::time_point t0 = Clock::now();
   st = backend.InitialApproximation(problem, marchField, run, result, progress);
   if (!st)
   {
     return st;
   }
+  result.marchSeconds = Since(t0);
+  t0 = Clock::now();
   result.opticalDepthUsed = run.opticalDepth;
   std::vector<double> scattered;
   result.nearLightFluence.clear();
@@ -541,6 +545,7 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   else
     ComputeCollidedSource(problem, result.opticalDepth, result.source, &scattered);
   result.scatteredPower.assign(scattered.begin(), scattered.end());
+  result.collidedSeconds = Since(t0);
   result.guessUsed = MediaGuess::Analytic;
   result.bootstrapped = false;
   result.guessNote.clear();
@@ -654,8 +659,10 @@ Status ApplyNearLightScattering(Backend& backend, const Problem& problem,
   return Status::Success();
 }
 
-Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions& options,
-                       InitialApproximationResult& result, Communicator* communicator)
+namespace
+{
+Status ApplyMediaGuessUntimed(const Problem& problem, const InitialApproximationOptions& options,
+                              InitialApproximationResult& result, Communicator* communicator)
 {
   // the solve serves the guess (unless the guess is off: start from zero) and the bootstrap
   const bool wantGuess = options.diffusionGuess && options.guess == MediaGuess::Diffusion;
@@ -733,6 +740,16 @@ Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions
   result.diffusionSeconds = diffusion.seconds;
   result.diffusionFluence = std::move(diffusion.fluence);
   return Status::Success();
+}
+} // namespace
+
+Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions& options,
+                       InitialApproximationResult& result, Communicator* communicator)
+{
+  const Clock::time_point t0 = Clock::now();
+  const Status st = ApplyMediaGuessUntimed(problem, options, result, communicator);
+  result.guessSeconds = Since(t0);
+  return st;
 }
 
 namespace

@@ -104,6 +104,14 @@ struct InitialApproximationResult
   std::string guessNote;            // why the diffusion solve was not used, when it was asked for
   int diffusionIterations = 0;      // conjugate-gradient iterations of the diffusion solve
   double diffusionSeconds = 0.0;
+  // Where RunInitialApproximation's time went (wall seconds): the backend's march of the direct
+  // term (optical depths and direct fluence, downloads included), the collided source on the
+  // host (the lights' first collisions, near-light scattering with its virtual lights' marches,
+  // the 12 directions' shares), and the media guess (the diffusion solve, diffusionSeconds, with
+  // its radiance and the bootstrap correction). 0 where a part did not run.
+  double marchSeconds = 0.0;
+  double collidedSeconds = 0.0;
+  double guessSeconds = 0.0;
   std::vector<float> diffusionFluence; // phi of the diffusion solve per stored point
   std::vector<float> scatteredPower;   // albedo x the collided power per stored point (its source)
   // Near-light scattering (options.nearLightCells >= 0): the once-scattered fluence of the
