@@ -6,9 +6,28 @@
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace rtebench
 {
+// FNV-1a over raw bytes: two builds that compute the same bits print the same hash (the
+// harnesses' check that a faster version of a step is the same computation).
+struct Fnv1a
+{
+  unsigned long long value = 1469598103934665603ull;
+  void Mix(const void* data, std::size_t bytes)
+  {
+    const unsigned char* c = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < bytes; ++i)
+      this->value = (this->value ^ c[i]) * 1099511628211ull;
+  }
+  template <typename T>
+  void Mix(const std::vector<T>& v)
+  {
+    this->Mix(v.data(), v.size() * sizeof(T));
+  }
+};
+
 // The backend named on the command line (CPU, OpenCL or CUDA), exactly that one: a harness
 // must not time a fallback. Null, with the message printed and *exitCode set (2: not a backend
 // name; 77: not available here), otherwise.

@@ -174,7 +174,7 @@ int main(int argc, char** argv)
       // the set-up and one correction (a smooth change: one period of a cosine per axis)
       std::vector<double> create, correct;
       std::size_t active = 0;
-      unsigned long long hash = 1469598103934665603ull; // FNV-1a of the operator's flat arrays
+      rtebench::Fnv1a hash; // of the operator's flat arrays
       int cgSteps = 0;
       for (int run = 0; run < 5 && st; ++run)
       {
@@ -192,23 +192,18 @@ int main(int argc, char** argv)
           const rte::SyntheticOperator* op = nullptr;
           if (accel->DeviceOperator(op))
           {
-            auto mix = [&hash](const void* data, std::size_t bytes) {
-              const unsigned char* c = static_cast<const unsigned char*>(data);
-              for (std::size_t i = 0; i < bytes; ++i)
-                hash = (hash ^ c[i]) * 1099511628211ull;
-            };
-            mix(op->G.data(), op->G.size() * sizeof(float));
-            mix(op->diag.data(), op->diag.size() * sizeof(float));
-            mix(op->active.data(), op->active.size() * sizeof(int));
+            hash.Mix(op->G);
+            hash.Mix(op->diag);
+            hash.Mix(op->active);
             for (const auto& c : op->levels)
             {
-              mix(c.rowStart.data(), c.rowStart.size() * sizeof(int));
-              mix(c.col.data(), c.col.size() * sizeof(int));
-              mix(c.cond.data(), c.cond.size() * sizeof(float));
-              mix(c.diag.data(), c.diag.size() * sizeof(float));
-              mix(c.members.data(), c.members.size() * sizeof(int));
+              hash.Mix(c.rowStart);
+              hash.Mix(c.col);
+              hash.Mix(c.cond);
+              hash.Mix(c.diag);
+              hash.Mix(c.members);
             }
-            mix(op->coarsestInverse.data(), op->coarsestInverse.size() * sizeof(float));
+            hash.Mix(op->coarsestInverse);
           }
         }
         const int* d = problem.grid.dims.data();
@@ -235,12 +230,12 @@ int main(int argc, char** argv)
       std::printf("%s: %zu points (%zu with the correction), set-up %.4f s (%.4f-%.4f), one correction "
                   "(%d CG step%s) %.4f s (%.4f-%.4f), medians of 5; operator hash %016llx\n", label.c_str(),
                   problem.StoredPoints(), active, create[2], create.front(), create.back(), cgSteps,
-                  cgSteps == 1 ? "" : "s", correct[2], correct.front(), correct.back(), hash);
+                  cgSteps == 1 ? "" : "s", correct[2], correct.front(), correct.back(), hash.value);
       out << (firstScene ? "" : ", ") << "{\"scene\": \"" << name << "\", \"label\": \"" << label
           << "\", \"points\": " << problem.StoredPoints() << ", \"setup_seconds_median\": " << create[2]
           << ", \"setup_seconds_min\": " << create.front() << ", \"correct_seconds_median\": " << correct[2]
           << ", \"correct_seconds_min\": " << correct.front() << ", \"cg_steps\": " << cgSteps
-          << ", \"operator_hash\": \"" << std::hex << hash << std::dec << "\"}";
+          << ", \"operator_hash\": \"" << std::hex << hash.value << std::dec << "\"}";
       firstScene = false;
       continue;
     }

@@ -187,12 +187,22 @@ int main(int argc, char** argv)
         return 1;
       }
       const double initMs = 1000.0 * Seconds(t0, t1);
+      // the stage's outputs' bits, to compare two builds
+      rtebench::Fnv1a initHash;
+      initHash.Mix(init.directFluence);
+      initHash.Mix(init.opticalDepth);
+      initHash.Mix(init.source.data);
+      initHash.Mix(init.mediaRadiance.data);
+      initHash.Mix(init.scatteredPower);
+      initHash.Mix(init.diffusionFluence);
       std::printf("%-8s %4dx%4dx%4d InitialApproximation: march %.1f ms, collided source %.1f ms, "
-                  "media guess %.1f ms (diffusion solve %.1f ms, %d CG iterations), other %.1f ms\n",
+                  "media guess %.1f ms (diffusion solve %.1f ms, %d CG iterations), other %.1f ms; "
+                  "outputs' hash %016llx\n",
                   rte::BackendKindName(kind), z.nx, z.ny, z.nz, 1000.0 * init.marchSeconds,
                   1000.0 * init.collidedSeconds, 1000.0 * init.guessSeconds,
                   1000.0 * init.diffusionSeconds, init.diffusionIterations,
-                  initMs - 1000.0 * (init.marchSeconds + init.collidedSeconds + init.guessSeconds));
+                  initMs - 1000.0 * (init.marchSeconds + init.collidedSeconds + init.guessSeconds),
+                  initHash.value);
 
       std::unique_ptr<rte::IterationSession> session;
       st = backend->CreateIteration(problem, init.source, init.mediaRadiance,
@@ -273,6 +283,7 @@ int main(int argc, char** argv)
            << ", \"media_guess\": " << 1000.0 * init.guessSeconds
            << ", \"diffusion_solve\": " << 1000.0 * init.diffusionSeconds
            << ", \"diffusion_iterations\": " << init.diffusionIterations << "}"
+           << ", \"initial_approximation_hash\": \"" << std::hex << initHash.value << std::dec << "\""
            << ", \"iteration_ms\": " << iterMs
            << ", \"iteration_with_residual_ms\": " << iterResidualMs
            << ", \"fcc_iteration_ms\": " << fccResidualEach

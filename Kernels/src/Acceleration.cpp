@@ -51,20 +51,6 @@ namespace
 // serial one (set-up included, 2026-12-22); at 128^3 they saved a fifth (BENCHMARKS.md).
 constexpr std::size_t kParallelLoopPoints = std::size_t(1) << 20;
 
-int Threads(int requested)
-{
-  if (requested > 0)
-    return requested;
-  if (const char* env = std::getenv("RTE_NUM_THREADS"))
-  {
-    const int n = std::atoi(env);
-    if (n > 0)
-      return n;
-  }
-  const unsigned hw = std::thread::hardware_concurrency();
-  return hw > 0 ? static_cast<int>(hw) : 1;
-}
-
 // A symmetric M-matrix A x = sum_j G_ij (x_i - x_j) + m_i x_i in compressed rows: the
 // off-diagonal conductances G_ij > 0 and the diagonal sum_j G_ij + m_i.
 struct Level
@@ -853,7 +839,7 @@ Status SyntheticAcceleration::Create(const Problem& problem, InScatterQuadrature
   }
   std::unique_ptr<SyntheticAcceleration> a(new SyntheticAcceleration);
   Impl& I = *a->P;
-  I.Pool.reset(new ThreadPool(Threads(threads)));
+  I.Pool.reset(new ThreadPool(ThreadPool::DefaultThreads(threads)));
   I.Points = n;
   a->MaxIterations = n > kSyntheticLargeGridPoints ? 3 : 1;
   std::vector<double> D, sigma;

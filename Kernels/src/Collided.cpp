@@ -1,10 +1,10 @@
 #include "rte/Collided.h"
 
+#include "cpu/ThreadPool.h"
+
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdint>
-#include <thread>
 
 namespace rte
 {
@@ -103,7 +103,7 @@ class CollidedCalculation
 {
 public:
   CollidedCalculation(const Problem& problem, const std::vector<float>& opticalDepth, int light)
-    : Problem_(problem), Lat(problem.lattice), Light(light)
+    : Problem_(problem), Lat(problem.lattice), Light(light), Pool(ThreadPool::DefaultThreads(0))
   {
     const RteLattice& lat = this->Lat;
     this->S[0] = lat.sx;
@@ -133,12 +133,26 @@ public:
     for (int a = 0; a < 3; ++a)
       this->DepositFaceFluxes(a, this->FaceFluxes(a), out);
     // rounding can leave a cell of a vacuum or an unlit corner a hair below zero
-    for (double& p : out.power)
-      p = std::max(p, 0.0);
+    this->ForLayers(this->Lat.nz, [&](int k) {
+      const std::size_t layer = static_cast<std::size_t>(this->Lat.nx) * this->Lat.ny;
+      for (std::size_t q = 0; q < layer; ++q)
+        out.power[k * layer + q] = std::max(out.power[k * layer + q], 0.0);
+    });
     return out;
   }
 
 private:
+  // f(k) for k in [0, count) on the pool's threads (each k writes its own part of the output)
+  template <typename F>
+  void ForLayers(int count, const F& f) const
+  {
+    this->Pool.ParallelFor(static_cast<std::size_t>(std::max(count, 0)), 1,
+                           [&](std::size_t b0, std::size_t b1, int) {
+                             for (std::size_t k = b0; k < b1; ++k)
+                               f(static_cast<int>(k));
+                           });
+  }
+
   // the light in global solver coordinates; one lying on a face plane is moved just inside
   // the cell above the plane, so that its power is counted in exactly one cell
   void PlaceLight(const RteLight& l)
@@ -163,7 +177,7 @@ private:
     this->Field.ny = lat.ny;
     this->Field.nz = lat.nz;
     this->Field.ratio.resize(this->Problem_.StoredPoints());
-    for (int k = 0; k < lat.nz; ++k)
+    this->ForLayers(lat.nz, [&](int k) {
       for (int j = 0; j < lat.ny; ++j)
         for (int i = 0; i < lat.nx; ++i)
         {
@@ -174,6 +188,7 @@ private:
             ? opticalDepth[p * numLights + this->Light] / len
             : this->Problem_.extinction[p];
         }
+    });
   }
 
   // the light's own cell (if this slab owns it) receives the whole emitted power
@@ -250,74 +265,66 @@ private:
   }
 
   // flux[f][v][u] through every face of the planes normal to axis a, the planes shared out
-  // among the hardware threads
+  // among the pool's threads
   std::vector<double> FaceFluxes(int a) const
   {
     const int b = (a + 1) % 3, c = (a + 2) % 3; // the face's two in-plane axes
     const int planes = this->Dims[a] + 1;
     const std::size_t faces = static_cast<std::size_t>(this->Dims[b]) * this->Dims[c];
     std::vector<double> flux(static_cast<std::size_t>(planes) * faces, 0.0);
-    std::atomic<int> next(0);
-    auto work = [&]() {
-      for (int f; (f = next.fetch_add(1)) < planes;)
-      {
-        const double x = (f - 0.5 + (a == 2 ? this->KOffset : 0)) * this->S[a];
-        for (int v = 0; v < this->Dims[c]; ++v)
-          for (int u = 0; u < this->Dims[b]; ++u)
-            flux[static_cast<std::size_t>(f) * faces + static_cast<std::size_t>(v) * this->Dims[b] + u] =
-              this->FaceFlux(a, b, c, x, u, v);
-      }
-    };
-    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-    std::vector<std::thread> pool;
-    for (unsigned t = 1; t < hw; ++t)
-      pool.emplace_back(work);
-    work();
-    for (std::thread& t : pool)
-      t.join();
+    this->ForLayers(planes, [&](int f) {
+      const double x = (f - 0.5 + (a == 2 ? this->KOffset : 0)) * this->S[a];
+      for (int v = 0; v < this->Dims[c]; ++v)
+        for (int u = 0; u < this->Dims[b]; ++u)
+          flux[static_cast<std::size_t>(f) * faces + static_cast<std::size_t>(v) * this->Dims[b] + u] =
+            this->FaceFlux(a, b, c, x, u, v);
+    });
     return flux;
   }
 
-  // each face once: out of the cell below, into the cell above; the domain's boundary faces
-  // count what escapes and what enters
+  // each face once: out of the cell below, into the cell above (each cell gathers its two
+  // faces along a, the lower one first, as a pass over the faces in order adds them); the
+  // domain's boundary faces count what escapes and what enters
   void DepositFaceFluxes(int a, const std::vector<double>& flux, CollidedResult& out) const
   {
     const RteLattice& lat = this->Lat;
     const int b = (a + 1) % 3, c = (a + 2) % 3;
     const int* dims = this->Dims;
-    const int planes = dims[a] + 1;
     const std::size_t faces = static_cast<std::size_t>(dims[b]) * dims[c];
-    for (int f = 0; f < planes; ++f)
+    auto face = [&](int f, int u, int v) {
+      return flux[static_cast<std::size_t>(f) * faces + static_cast<std::size_t>(v) * dims[b] + u];
+    };
+    this->ForLayers(lat.nz, [&](int k) {
+      for (int j = 0; j < lat.ny; ++j)
+        for (int i = 0; i < lat.nx; ++i)
+        {
+          const int idx[3] = { i, j, k };
+          const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+          out.power[p] += face(idx[a], idx[b], idx[c]);
+          out.power[p] -= face(idx[a] + 1, idx[b], idx[c]);
+        }
+    });
+    // the boundary planes, face by face in order
+    const int planes[2] = { 0, dims[a] };
+    for (int f : planes)
     {
       const bool boundaryLow = a == 2 ? (f + this->KOffset == 0) : f == 0;
       const bool boundaryHigh = a == 2 ? (f + this->KOffset == lat.nzGlobal) : f == dims[a];
       for (int v = 0; v < dims[c]; ++v)
         for (int u = 0; u < dims[b]; ++u)
         {
-          const double F = flux[static_cast<std::size_t>(f) * faces + static_cast<std::size_t>(v) * dims[b] + u];
+          const double F = face(f, u, v);
           int idx[3];
           idx[b] = u;
           idx[c] = v;
-          auto cell = [&](int along) {
-            idx[a] = along;
-            return (static_cast<std::size_t>(idx[2]) * lat.ny + idx[1]) * lat.nx + idx[0];
-          };
           auto owned = [&](int along) {
             idx[a] = along;
             return idx[2] >= lat.kBegin && idx[2] < lat.kEnd;
           };
-          if (f > 0)
-          {
-            out.power[cell(f - 1)] -= F;
-            if (boundaryHigh && owned(f - 1))
-              (F > 0 ? out.escaped : out.entered) += std::fabs(F);
-          }
-          if (f < dims[a])
-          {
-            out.power[cell(f)] += F;
-            if (boundaryLow && owned(f))
-              (F < 0 ? out.escaped : out.entered) += std::fabs(F);
-          }
+          if (f > 0 && boundaryHigh && owned(f - 1))
+            (F > 0 ? out.escaped : out.entered) += std::fabs(F);
+          if (f < dims[a] && boundaryLow && owned(f))
+            (F < 0 ? out.escaped : out.entered) += std::fabs(F);
         }
     }
   }
@@ -332,6 +339,7 @@ private:
   double L[3];
   double Lo[3], Hi[3];
   RatioField Field;
+  mutable ThreadPool Pool;
 };
 } // namespace
 

@@ -15,19 +15,43 @@ namespace rte
 {
 namespace
 {
+// Grids below this many points run their loops on the calling thread (waking the threads costs
+// more than the loop); every loop below writes each point from one thread only, in the same
+// order of operations as serially, so the results do not depend on the thread count.
+constexpr std::size_t kSerialPoints = 32768;
 
-int Threads(int requested)
+// f(i, j, k, p) for every point of an nx x ny x nz grid, rows of points on the pool's threads
+template <typename F>
+void ForEachPoint(ThreadPool& pool, int nx, int ny, int nz, const F& f)
 {
-  if (requested > 0)
-    return requested;
-  if (const char* env = std::getenv("RTE_NUM_THREADS"))
-  {
-    const int n = std::atoi(env);
-    if (n > 0)
-      return n;
-  }
-  const unsigned hw = std::thread::hardware_concurrency();
-  return hw > 0 ? static_cast<int>(hw) : 1;
+  const std::size_t rows = static_cast<std::size_t>(ny) * nz;
+  auto rowsOf = [&](std::size_t r0, std::size_t r1, int) {
+    for (std::size_t r = r0; r < r1; ++r)
+    {
+      const int j = static_cast<int>(r % ny), k = static_cast<int>(r / ny);
+      const std::size_t base = r * nx;
+      for (int i = 0; i < nx; ++i)
+        f(i, j, k, base + i);
+    }
+  };
+  if (rows * static_cast<std::size_t>(nx) < kSerialPoints)
+    rowsOf(0, rows, 0);
+  else
+    pool.ParallelFor(rows, std::max<std::size_t>(1, 4096 / std::max(nx, 1)), rowsOf);
+}
+
+// f(p) for p in [0, n), in chunks on the pool's threads
+template <typename F>
+void ForEachIndex(ThreadPool& pool, std::size_t n, const F& f)
+{
+  auto chunk = [&](std::size_t b0, std::size_t b1, int) {
+    for (std::size_t p = b0; p < b1; ++p)
+      f(p);
+  };
+  if (n < kSerialPoints)
+    chunk(0, n, 0);
+  else
+    pool.ParallelFor(n, 65536, chunk);
 }
 
 // The 7-point operator A phi = sum_faces G (phi_p - phi_q) + (sum_boundary G_b + sigma_a V) phi_p:
@@ -79,13 +103,13 @@ struct Operator
 class Multigrid
 {
 public:
-  explicit Multigrid(const Operator& fine)
+  Multigrid(ThreadPool& pool, const Operator& fine)
   {
     const Operator* cur = &fine;
     while (static_cast<std::size_t>(cur->nx) * cur->ny * cur->nz > 512 &&
            std::max(cur->nx, std::max(cur->ny, cur->nz)) > 1)
     {
-      this->Coarse.push_back(Coarsen(*cur));
+      this->Coarse.push_back(Coarsen(pool, *cur));
       cur = &this->Coarse.back();
     }
     this->Factor(*cur);
@@ -108,9 +132,12 @@ public:
   void Apply(ThreadPool& pool, const Operator& fine, const std::vector<double>& rhs,
              std::vector<double>& out)
   {
-    this->B[0] = rhs;
+    std::vector<double>& b = this->B[0];
+    ForEachIndex(pool, b.size(), [&](std::size_t p) { b[p] = rhs[p]; });
     this->Cycle(pool, fine, 0);
-    out = this->X[0];
+    out.resize(this->X[0].size());
+    const std::vector<double>& x = this->X[0];
+    ForEachIndex(pool, x.size(), [&](std::size_t p) { out[p] = x[p]; });
   }
 
 private:
@@ -119,7 +146,9 @@ private:
     return l == 0 ? fine : this->Coarse[l - 1];
   }
 
-  static Operator Coarsen(const Operator& f)
+  // (gathered per coarse cell: its fine cells in the order a serial pass over the fine grid
+  // visits them, so the sums are the same to the bit)
+  static Operator Coarsen(ThreadPool& pool, const Operator& f)
   {
     Operator c;
     c.nx = (f.nx + 1) / 2;
@@ -132,42 +161,40 @@ private:
     const std::size_t fs[3] = { 1, static_cast<std::size_t>(f.nx), static_cast<std::size_t>(f.nx) * f.ny };
     const std::size_t cs[3] = { 1, static_cast<std::size_t>(c.nx), static_cast<std::size_t>(c.nx) * c.ny };
     const int fd[3] = { f.nx, f.ny, f.nz };
-    for (int k = 0; k < f.nz; ++k)
-      for (int j = 0; j < f.ny; ++j)
-        for (int i = 0; i < f.nx; ++i)
-        {
-          const std::size_t p = (static_cast<std::size_t>(k) * f.ny + j) * f.nx + i;
-          const int ci[3] = { i / 2, j / 2, k / 2 };
-          const int fi[3] = { i, j, k };
-          const std::size_t C = (static_cast<std::size_t>(ci[2]) * c.ny + ci[1]) * c.nx + ci[0];
-          // the fine cell's absorption and boundary leakage: its diagonal minus its faces
-          double m = f.diag[p];
-          for (int a = 0; a < 3; ++a)
+    ForEachPoint(pool, c.nx, c.ny, c.nz, [&](int ci, int cj, int ck, std::size_t C) {
+      for (int k = 2 * ck; k < std::min(2 * ck + 2, f.nz); ++k)
+        for (int j = 2 * cj; j < std::min(2 * cj + 2, f.ny); ++j)
+          for (int i = 2 * ci; i < std::min(2 * ci + 2, f.nx); ++i)
           {
-            if (fi[a] + 1 < fd[a])
-              m -= f.G[a][p];
-            if (fi[a] > 0)
-              m -= f.G[a][p - fs[a]];
-          }
-          c.diag[C] += m;
-          for (int a = 0; a < 3; ++a)
-            if (fi[a] + 1 < fd[a] && (fi[a] & 1)) // a face between two coarse cells
-              c.G[a][C] += 0.5f * f.G[a][p];
-        }
-    const int cd[3] = { c.nx, c.ny, c.nz };
-    for (int k = 0; k < c.nz; ++k)
-      for (int j = 0; j < c.ny; ++j)
-        for (int i = 0; i < c.nx; ++i)
-        {
-          const std::size_t C = (static_cast<std::size_t>(k) * c.ny + j) * c.nx + i;
-          const int ci[3] = { i, j, k };
-          for (int a = 0; a < 3; ++a)
-            if (ci[a] + 1 < cd[a])
+            const std::size_t p = (static_cast<std::size_t>(k) * f.ny + j) * f.nx + i;
+            const int fi[3] = { i, j, k };
+            // the fine cell's absorption and boundary leakage: its diagonal minus its faces
+            double m = f.diag[p];
+            for (int a = 0; a < 3; ++a)
             {
-              c.diag[C] += c.G[a][C];
-              c.diag[C + cs[a]] += c.G[a][C];
+              if (fi[a] + 1 < fd[a])
+                m -= f.G[a][p];
+              if (fi[a] > 0)
+                m -= f.G[a][p - fs[a]];
             }
-        }
+            c.diag[C] += m;
+            for (int a = 0; a < 3; ++a)
+              if (fi[a] + 1 < fd[a] && (fi[a] & 1)) // a face between two coarse cells
+                c.G[a][C] += 0.5f * f.G[a][p];
+          }
+    });
+    // each coarse face on the diagonals of its two cells: the lower neighbours' faces first,
+    // then the cell's own, as a serial pass adds them
+    const int cd[3] = { c.nx, c.ny, c.nz };
+    ForEachPoint(pool, c.nx, c.ny, c.nz, [&](int i, int j, int k, std::size_t C) {
+      const int ci[3] = { i, j, k };
+      for (int a = 2; a >= 0; --a)
+        if (ci[a] > 0)
+          c.diag[C] += c.G[a][C - cs[a]];
+      for (int a = 0; a < 3; ++a)
+        if (ci[a] + 1 < cd[a])
+          c.diag[C] += c.G[a][C];
+    });
     return c;
   }
 
@@ -238,15 +265,15 @@ private:
     for (int s = 0; s < sweeps; ++s)
     {
       op.Apply(pool, x, r);
-      for (std::size_t p = 0; p < x.size(); ++p)
-        x[p] += omega * (b[p] - r[p]) / op.diag[p];
+      ForEachIndex(pool, x.size(), [&](std::size_t p) { x[p] += omega * (b[p] - r[p]) / op.diag[p]; });
     }
   }
 
   void Cycle(ThreadPool& pool, const Operator& fine, std::size_t l)
   {
     const Operator& op = this->Level(fine, l);
-    std::fill(this->X[l].begin(), this->X[l].end(), 0.0);
+    std::vector<double>& xl = this->X[l];
+    ForEachIndex(pool, xl.size(), [&](std::size_t p) { xl[p] = 0.0; });
     if (l == this->Coarse.size())
     {
       this->SolveCoarsest(this->X[l], this->B[l]);
@@ -257,25 +284,25 @@ private:
     op.Apply(pool, this->X[l], this->R[l]);
     const Operator& co = this->Coarse[l];
     std::vector<double>& bc = this->B[l + 1];
-    std::fill(bc.begin(), bc.end(), 0.0);
-    for (int k = 0; k < op.nz; ++k)
-      for (int j = 0; j < op.ny; ++j)
-        for (int i = 0; i < op.nx; ++i)
-        {
-          const std::size_t p = (static_cast<std::size_t>(k) * op.ny + j) * op.nx + i;
-          const std::size_t C = (static_cast<std::size_t>(k / 2) * co.ny + j / 2) * co.nx + i / 2;
-          bc[C] += this->B[l][p] - this->R[l][p];
-        }
+    const std::vector<double>& bl = this->B[l];
+    const std::vector<double>& rl = this->R[l];
+    ForEachPoint(pool, co.nx, co.ny, co.nz, [&](int ci, int cj, int ck, std::size_t C) {
+      double sum = 0.0;
+      for (int k = 2 * ck; k < std::min(2 * ck + 2, op.nz); ++k)
+        for (int j = 2 * cj; j < std::min(2 * cj + 2, op.ny); ++j)
+          for (int i = 2 * ci; i < std::min(2 * ci + 2, op.nx); ++i)
+          {
+            const std::size_t p = (static_cast<std::size_t>(k) * op.ny + j) * op.nx + i;
+            sum += bl[p] - rl[p];
+          }
+      bc[C] = sum;
+    });
     this->Cycle(pool, fine, l + 1);
     // prolong: piecewise constant
     const std::vector<double>& xc = this->X[l + 1];
-    for (int k = 0; k < op.nz; ++k)
-      for (int j = 0; j < op.ny; ++j)
-        for (int i = 0; i < op.nx; ++i)
-        {
-          const std::size_t p = (static_cast<std::size_t>(k) * op.ny + j) * op.nx + i;
-          this->X[l][p] += xc[(static_cast<std::size_t>(k / 2) * co.ny + j / 2) * co.nx + i / 2];
-        }
+    ForEachPoint(pool, op.nx, op.ny, op.nz, [&](int i, int j, int k, std::size_t p) {
+      xl[p] += xc[(static_cast<std::size_t>(k / 2) * co.ny + j / 2) * co.nx + i / 2];
+    });
     this->Jacobi(pool, op, l, 2);
   }
 
@@ -376,7 +403,11 @@ struct CellGeometry
 
 // -div(D grad phi) + sigma_a phi per cell volume: absorption on the diagonal, harmonic-mean
 // face conductances between neighbours, Marshak vacuum faces on the domain's boundary
-Operator AssembleOperator(const Problem& problem, const CellGeometry& cg, const std::vector<double>& D)
+// (each point's diagonal gathered: the faces to its lower neighbours first, then its own
+// absorption, boundary faces and upper faces, the order of a serial pass that adds each face to
+// both its cells, so the same bits)
+Operator AssembleOperator(ThreadPool& pool, const Problem& problem, const CellGeometry& cg,
+                          const std::vector<double>& D)
 {
   const RteLattice& lat = problem.lattice;
   const std::size_t n = problem.StoredPoints();
@@ -387,33 +418,35 @@ Operator AssembleOperator(const Problem& problem, const CellGeometry& cg, const 
   A.diag.assign(n, 0.0);
   for (int a = 0; a < 3; ++a)
     A.G[a].assign(n, 0.0f);
-  for (int k = 0; k < lat.nz; ++k)
-    for (int j = 0; j < lat.ny; ++j)
-      for (int i = 0; i < lat.nx; ++i)
+  // harmonic mean of D over the two half cells of the face between p and q = p + e_a
+  auto conductance = [&](int a, std::size_t p, std::size_t q) {
+    return cg.area[a] * 2.0 * D[p] * D[q] / (cg.h[a] * (D[p] + D[q]));
+  };
+  ForEachPoint(pool, lat.nx, lat.ny, lat.nz, [&](int i, int j, int k, std::size_t p) {
+    const int c[3] = { i, j, k };
+    double diag = 0.0;
+    for (int a = 2; a >= 0; --a)
+      if (c[a] > 0)
+        diag += conductance(a, p - cg.stride[a], p);
+    const double sigmaA = problem.extinction[p] * (1.0 - problem.albedo[p]);
+    diag += sigmaA * cg.volume;
+    for (int a = 0; a < 3; ++a)
+    {
+      // Marshak vacuum faces: J = phi_c 2D / (h + 4D) per unit area
+      const double boundary = cg.area[a] * 2.0 * D[p] / (cg.h[a] + 4.0 * D[p]);
+      if (c[a] == 0)
+        diag += boundary;
+      if (c[a] == cg.dims[a] - 1)
+        diag += boundary;
+      else
       {
-        const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
-        const int c[3] = { i, j, k };
-        const double sigmaA = problem.extinction[p] * (1.0 - problem.albedo[p]);
-        A.diag[p] += sigmaA * cg.volume;
-        for (int a = 0; a < 3; ++a)
-        {
-          // Marshak vacuum faces: J = phi_c 2D / (h + 4D) per unit area
-          const double boundary = cg.area[a] * 2.0 * D[p] / (cg.h[a] + 4.0 * D[p]);
-          if (c[a] == 0)
-            A.diag[p] += boundary;
-          if (c[a] == cg.dims[a] - 1)
-            A.diag[p] += boundary;
-          else
-          {
-            const std::size_t q = p + cg.stride[a];
-            // harmonic mean of D over the two half cells
-            const double G = cg.area[a] * 2.0 * D[p] * D[q] / (cg.h[a] * (D[p] + D[q]));
-            A.G[a][p] = static_cast<float>(G);
-            A.diag[p] += G;
-            A.diag[q] += G;
-          }
-        }
+        const double G = conductance(a, p, p + cg.stride[a]);
+        A.G[a][p] = static_cast<float>(G);
+        diag += G;
       }
+    }
+    A.diag[p] = diag;
+  });
   return A;
 }
 
@@ -425,7 +458,7 @@ Status SolveConjugateGradient(ThreadPool& pool, const Operator& A, const std::ve
                               int& iterations, double& rel)
 {
   const std::size_t n = b.size();
-  Multigrid mg(A);
+  Multigrid mg(pool, A);
   std::vector<double> r(b), z(n), d(n), Ad(n);
   x.assign(n, 0.0);
   const double bNorm = std::sqrt(Dot(pool, r, r));
@@ -480,30 +513,24 @@ Status SolveConjugateGradient(ThreadPool& pool, const Operator& A, const std::ve
 // phi (solver units: the source is a power per cell, phi a power per area) and E = -D grad phi
 // from the face currents (the mean of the two faces along each axis, the Marshak current on
 // the domain's faces)
-void WriteFluenceAndCurrent(const RteLattice& lat, const CellGeometry& cg, const Operator& A,
-                            const std::vector<double>& D, const std::vector<double>& x,
-                            DiffusionResult& result)
+void WriteFluenceAndCurrent(ThreadPool& pool, const RteLattice& lat, const CellGeometry& cg,
+                            const Operator& A, const std::vector<double>& D,
+                            const std::vector<double>& x, DiffusionResult& result)
 {
-  const std::size_t n = x.size();
-  for (std::size_t p = 0; p < n; ++p)
+  ForEachPoint(pool, lat.nx, lat.ny, lat.nz, [&](int i, int j, int k, std::size_t p) {
     result.fluence[p] = static_cast<float>(x[p]);
-  for (int k = 0; k < lat.nz; ++k)
-    for (int j = 0; j < lat.ny; ++j)
-      for (int i = 0; i < lat.nx; ++i)
-      {
-        const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
-        const int c[3] = { i, j, k };
-        for (int a = 0; a < 3; ++a)
-        {
-          const std::size_t st = cg.stride[a];
-          const double boundary = 2.0 * D[p] / (cg.h[a] + 4.0 * D[p]) * x[p];
-          const double lower = c[a] > 0
-            ? A.G[a][p - st] * (x[p - st] - x[p]) / cg.area[a] : -boundary;
-          const double upper = c[a] + 1 < cg.dims[a]
-            ? A.G[a][p] * (x[p] - x[p + st]) / cg.area[a] : boundary;
-          result.current[3 * p + a] = static_cast<float>(0.5 * (lower + upper));
-        }
-      }
+    const int c[3] = { i, j, k };
+    for (int a = 0; a < 3; ++a)
+    {
+      const std::size_t st = cg.stride[a];
+      const double boundary = 2.0 * D[p] / (cg.h[a] + 4.0 * D[p]) * x[p];
+      const double lower = c[a] > 0
+        ? A.G[a][p - st] * (x[p - st] - x[p]) / cg.area[a] : -boundary;
+      const double upper = c[a] + 1 < cg.dims[a]
+        ? A.G[a][p] * (x[p] - x[p + st]) / cg.area[a] : boundary;
+      result.current[3 * p + a] = static_cast<float>(0.5 * (lower + upper));
+    }
+  });
 }
 } // namespace
 
@@ -518,12 +545,13 @@ Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSou
     return status;
   const RteLattice& lat = problem.lattice;
   const std::size_t n = problem.StoredPoints();
-  ThreadPool pool(Threads(options.threads));
+  ThreadPool pool(ThreadPool::DefaultThreads(options.threads));
   const CellGeometry cg(lat);
   std::vector<double> D(n);
-  for (std::size_t p = 0; p < n; ++p)
+  ForEachIndex(pool, n, [&](std::size_t p) {
     D[p] = DiffusionCoefficient(problem, p, options.minTransportExtinction);
-  const Operator A = AssembleOperator(problem, cg, D);
+  });
+  const Operator A = AssembleOperator(pool, problem, cg, D);
   result.fluence.assign(n, 0.0f);
   result.current.assign(3 * n, 0.0f);
   const int maxIt = options.maxIterations > 0 ? options.maxIterations
@@ -534,7 +562,7 @@ Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSou
   result.converged = status.Ok();
   if (!status)
     return status;
-  WriteFluenceAndCurrent(lat, cg, A, D, x, result);
+  WriteFluenceAndCurrent(pool, lat, cg, A, D, x, result);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return Status::Success();
 }
@@ -552,8 +580,8 @@ void DiffusionRadiance(const Problem& problem, const DiffusionResult& diffusion,
     omega[d] = rteDirectionVector(d, lat.sx, lat.sy, lat.sz, &len);
   }
   const double iso = 1.0 / (4.0 * M_PI), vec = 3.0 / (4.0 * M_PI);
-  for (std::size_t p = 0; p < n; ++p)
-  {
+  ThreadPool pool(ThreadPool::DefaultThreads(0));
+  ForEachIndex(pool, n, [&](std::size_t p) {
     const float* E = &diffusion.current[3 * p];
     const double phi = std::max(0.0, static_cast<double>(diffusion.fluence[p]));
     double proj[RTE_NUM_DIRS], most = 0.0;
@@ -568,7 +596,7 @@ void DiffusionRadiance(const Problem& problem, const DiffusionResult& diffusion,
     const double limit = most > iso * phi ? iso * phi / most : 1.0;
     for (int d = 0; d < RTE_NUM_DIRS; ++d)
       radiance.data[d * n + p] = static_cast<float>(std::max(0.0, iso * phi + limit * vec * proj[d]));
-  }
+  });
 }
 
 double AddBootstrapCorrection(const Problem& problem, const RadianceField& LD,

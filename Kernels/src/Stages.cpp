@@ -7,6 +7,7 @@
 #include "rte/Physics.h"
 
 #include "BackendCommon.h"
+#include "cpu/ThreadPool.h"
 
 #include <algorithm>
 #include <array>
@@ -33,6 +34,19 @@ double Since(Clock::time_point t0)
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+// f(p) for every stored point p, in chunks on the host's threads (RTE_NUM_THREADS or all): the
+// host-side parts of InitialApproximation, each point written by one thread only, so the results
+// do not depend on the thread count
+template <typename F>
+void ForEachStoredPoint(std::size_t n, const F& f)
+{
+  ThreadPool pool(ThreadPool::DefaultThreads(0));
+  pool.ParallelFor(n, 16384, [&](std::size_t b0, std::size_t b1, int) {
+    for (std::size_t p = b0; p < b1; ++p)
+      f(p);
+  });
+}
+
 void MarchFieldLayers(const Problem& problem, int kBegin, int kEnd, std::vector<float>& out)
 {
   const std::size_t layer = problem.LayerPoints();
@@ -57,8 +71,7 @@ void MarchFieldLayers(const Problem& problem, int kBegin, int kEnd, std::vector<
 std::vector<char> ScatteringCells(const Problem& problem)
 {
   std::vector<char> cells(problem.StoredPoints(), 0);
-  for (std::size_t p = 0; p < cells.size(); ++p)
-    cells[p] = problem.extinction[p] > 0.0f ? 1 : 0;
+  ForEachStoredPoint(cells.size(), [&](std::size_t p) { cells[p] = problem.extinction[p] > 0.0f ? 1 : 0; });
   return cells;
 }
 } // namespace
@@ -70,8 +83,7 @@ std::vector<double> CollidedPowerAllLights(const Problem& problem,
   for (int l = 0; l < static_cast<int>(problem.lights.size()); ++l)
   {
     const CollidedResult c = CollidedPower(problem, opticalDepth, l);
-    for (std::size_t p = 0; p < total.size(); ++p)
-      total[p] += c.power[p];
+    ForEachStoredPoint(total.size(), [&](std::size_t p) { total[p] += c.power[p]; });
   }
   return total;
 }
@@ -94,65 +106,67 @@ void BuildCollidedSource(const Problem& problem, const std::vector<RteLight>& li
   if (scattered)
   {
     scattered->assign(n, 0.0);
-    for (int l = 0; l < numLights; ++l)
-      for (std::size_t p = 0; p < n; ++p)
+    ForEachStoredPoint(n, [&](std::size_t p) {
+      for (int l = 0; l < numLights; ++l)
         if (scatters[p])
           (*scattered)[p] += problem.albedo[p] * collided[l][p];
+    });
   }
   const float volume = lat.sx * lat.sy * lat.sz;
   float stepLength[3];
   rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
-  for (int k = 0; k < lat.nz; ++k)
-    for (int j = 0; j < lat.ny; ++j)
-      for (int i = 0; i < lat.nx; ++i)
+  const std::size_t row = static_cast<std::size_t>(lat.nx);
+  const std::size_t layer = row * static_cast<std::size_t>(lat.ny);
+  ForEachStoredPoint(n, [&](std::size_t p) {
+    const int k = static_cast<int>(p / layer);
+    const int j = static_cast<int>((p % layer) / row);
+    const int i = static_cast<int>(p % row);
+    const float sigmaT = problem.extinction[p];
+    const float albedo = problem.albedo[p];
+    if (!scatters[p] || !(albedo > 0.0f))
+      return;
+    const float g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
+    float kappa[5];
+    const float gamma = rtePhaseKernel(problem.phaseTable.data(), g, kappa);
+    // what the update injects per unit Q_e in each direction (half steps at the boundary)
+    float unit[RTE_NUM_DIRS];
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+    {
+      int ox, oy, oz;
+      rteDirectionOffset(d, &ox, &oy, &oz);
+      const int a = i - ox, b = j - oy, c = k - oz;
+      const int half = (a < 0 || a >= lat.nx || b < 0 || b >= lat.ny || c < 0 || c >= lat.nz) ? 1 : 0;
+      unit[d] = rteSourceBeamPower(sigmaT, stepLength[rteDirectionPlane(d)], volume, half);
+    }
+    double q[RTE_NUM_DIRS] = { 0 };
+    const RteVec3 x = rteVec3(i * lat.sx, j * lat.sy, (k + lat.kGlobal) * lat.sz);
+    for (int l = 0; l < numLights; ++l)
+    {
+      const double scattered = albedo * collided[l][p];
+      if (!(scattered > 0.0))
+        continue;
+      // the shares of the 12 directions: the phase function from the light's direction
+      float weight[RTE_NUM_DIRS];
+      const RteLight& light = lights[l];
+      const RteVec3 rel = rteSub(x, rteVec3(light.x, light.y, light.z));
+      const float r = rteLength(rel);
+      if (std::fabs(gamma) < 1e-6f || !(r > 0.0f))
       {
-        const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
-        const float sigmaT = problem.extinction[p];
-        const float albedo = problem.albedo[p];
-        if (!scatters[p] || !(albedo > 0.0f))
-          continue;
-        const float g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
-        float kappa[5];
-        const float gamma = rtePhaseKernel(problem.phaseTable.data(), g, kappa);
-        // what the update injects per unit Q_e in each direction (half steps at the boundary)
-        float unit[RTE_NUM_DIRS];
         for (int d = 0; d < RTE_NUM_DIRS; ++d)
-        {
-          int ox, oy, oz;
-          rteDirectionOffset(d, &ox, &oy, &oz);
-          const int a = i - ox, b = j - oy, c = k - oz;
-          const int half = (a < 0 || a >= lat.nx || b < 0 || b >= lat.ny || c < 0 || c >= lat.nz) ? 1 : 0;
-          unit[d] = rteSourceBeamPower(sigmaT, stepLength[rteDirectionPlane(d)], volume, half);
-        }
-        double q[RTE_NUM_DIRS] = { 0 };
-        const RteVec3 x = rteVec3(i * lat.sx, j * lat.sy, (k + lat.kGlobal) * lat.sz);
-        for (int l = 0; l < numLights; ++l)
-        {
-          const double scattered = albedo * collided[l][p];
-          if (!(scattered > 0.0))
-            continue;
-          // the shares of the 12 directions: the phase function from the light's direction
-          float weight[RTE_NUM_DIRS];
-          const RteLight& light = lights[l];
-          const RteVec3 rel = rteSub(x, rteVec3(light.x, light.y, light.z));
-          const float r = rteLength(rel);
-          if (std::fabs(gamma) < 1e-6f || !(r > 0.0f))
-          {
-            for (int d = 0; d < RTE_NUM_DIRS; ++d)
-              weight[d] = 1.0f / RTE_NUM_DIRS;
-          }
-          else
-          {
-            rtePhaseWeightsToward(rteVec3(rel.x / r, rel.y / r, rel.z / r), gamma, lat.sx, lat.sy,
-                                  lat.sz, weight);
-          }
-          for (int d = 0; d < RTE_NUM_DIRS; ++d)
-            if (unit[d] > 0.0f)
-              q[d] += scattered * weight[d] / unit[d];
-        }
-        for (int d = 0; d < RTE_NUM_DIRS; ++d)
-          source.data[d * n + p] = static_cast<float>(q[d]);
+          weight[d] = 1.0f / RTE_NUM_DIRS;
       }
+      else
+      {
+        rtePhaseWeightsToward(rteVec3(rel.x / r, rel.y / r, rel.z / r), gamma, lat.sx, lat.sy,
+                              lat.sz, weight);
+      }
+      for (int d = 0; d < RTE_NUM_DIRS; ++d)
+        if (unit[d] > 0.0f)
+          q[d] += scattered * weight[d] / unit[d];
+    }
+    for (int d = 0; d < RTE_NUM_DIRS; ++d)
+      source.data[d * n + p] = static_cast<float>(q[d]);
+  });
 }
 } // namespace
 
@@ -411,19 +425,19 @@ Status MarchVirtualLights(Backend& backend, const Problem& problem,
     for (int v = 0; v < static_cast<int>(vp.lights.size()); ++v)
     {
       std::vector<double> c = CollidedPower(vp, vr.opticalDepth, v).power;
-      for (std::size_t p = 0; p < n; ++p)
-      {
+      ForEachStoredPoint(n, [&](std::size_t p) {
         const double sigmaT = problem.extinction[p];
         if (sigmaT > 0.0)
           result.nearLightFluence[p] += static_cast<float>(c[p] / (sigmaT * volume));
-      }
+      });
       lights.push_back(vp.lights[v]);
       sources.push_back(std::move(c));
     }
     // the uncollided light in vacuum cells: the point values
-    for (std::size_t p = 0; p < n; ++p)
+    ForEachStoredPoint(n, [&](std::size_t p) {
       if (!(problem.extinction[p] > 0.0f))
         result.nearLightFluence[p] += vr.directFluence[p];
+    });
   }
   return Status::Success();
 }

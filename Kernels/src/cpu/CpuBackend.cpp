@@ -23,24 +23,6 @@ namespace rte
 namespace
 {
 
-int DefaultThreads(int requested)
-{
-  if (requested > 0)
-  {
-    return requested;
-  }
-  if (const char* env = std::getenv("RTE_NUM_THREADS"))
-  {
-    int n = std::atoi(env);
-    if (n > 0)
-    {
-      return n;
-    }
-  }
-  unsigned hw = std::thread::hardware_concurrency();
-  return hw > 0 ? static_cast<int>(hw) : 1;
-}
-
 // Rows of points (k, j) of the given layer range, so that threads take whole rows.
 std::size_t RowCount(const RteLattice& lat, int kBegin, int kEnd)
 {
@@ -583,7 +565,7 @@ class CpuBackend : public Backend
 {
 public:
   explicit CpuBackend(int threads)
-    : Pool(DefaultThreads(threads))
+    : Pool(ThreadPool::DefaultThreads(threads))
   {
   }
 

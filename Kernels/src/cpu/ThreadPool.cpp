@@ -1,11 +1,27 @@
 #include "ThreadPool.h"
 
+#include <cstdlib>
+
 #ifdef RTE_THREADS_OPENMP
 #include <omp.h>
 #endif
 
 namespace rte
 {
+
+int ThreadPool::DefaultThreads(int requested)
+{
+  if (requested > 0)
+    return requested;
+  if (const char* env = std::getenv("RTE_NUM_THREADS"))
+  {
+    const int n = std::atoi(env);
+    if (n > 0)
+      return n;
+  }
+  const unsigned hw = std::thread::hardware_concurrency();
+  return hw > 0 ? static_cast<int>(hw) : 1;
+}
 
 namespace
 {

@@ -33,6 +33,10 @@ public:
 
   int Size() const { return this->Threads; }
 
+  // The thread count of a pool asked for `requested` threads: that many when > 0, else
+  // RTE_NUM_THREADS when set to a positive number, else the hardware's threads (at least 1).
+  static int DefaultThreads(int requested);
+
   // Calls fn(begin, end, worker) for chunks of [0, n) of at most `grain` indices, on all
   // threads; worker is in [0, Size()). Returns when every chunk is done.
   void ParallelFor(std::size_t n, std::size_t grain,
