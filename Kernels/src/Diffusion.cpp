@@ -63,33 +63,25 @@ struct Operator
   std::vector<float> G[3];
   std::vector<double> diag;
 
+  // (A x)[p] of the point p = (i, j, k)
+  double Row(int i, int j, int k, std::size_t p, const double* x) const
+  {
+    const std::size_t sx = 1, sy = static_cast<std::size_t>(nx), sz = sy * ny;
+    double v = diag[p] * x[p];
+    if (i + 1 < nx) v -= G[0][p] * x[p + sx];
+    if (i > 0) v -= G[0][p - sx] * x[p - sx];
+    if (j + 1 < ny) v -= G[1][p] * x[p + sy];
+    if (j > 0) v -= G[1][p - sy] * x[p - sy];
+    if (k + 1 < nz) v -= G[2][p] * x[p + sz];
+    if (k > 0) v -= G[2][p - sz] * x[p - sz];
+    return v;
+  }
+
   void Apply(ThreadPool& pool, const std::vector<double>& x, std::vector<double>& y) const
   {
-    const std::size_t rows = static_cast<std::size_t>(ny) * nz;
-    const std::size_t sx = 1, sy = static_cast<std::size_t>(nx), sz = sy * ny;
-    auto rowsOf = [&](std::size_t r0, std::size_t r1, int) {
-      for (std::size_t r = r0; r < r1; ++r)
-      {
-        const int j = static_cast<int>(r % ny), k = static_cast<int>(r / ny);
-        const std::size_t base = r * nx;
-        for (int i = 0; i < nx; ++i)
-        {
-          const std::size_t p = base + i;
-          double v = diag[p] * x[p];
-          if (i + 1 < nx) v -= G[0][p] * x[p + sx];
-          if (i > 0) v -= G[0][p - sx] * x[p - sx];
-          if (j + 1 < ny) v -= G[1][p] * x[p + sy];
-          if (j > 0) v -= G[1][p - sy] * x[p - sy];
-          if (k + 1 < nz) v -= G[2][p] * x[p + sz];
-          if (k > 0) v -= G[2][p - sz] * x[p - sz];
-          y[p] = v;
-        }
-      }
-    };
-    if (rows * static_cast<std::size_t>(nx) < 32768)
-      rowsOf(0, rows, 0); // small (coarse) levels: not worth waking the threads
-    else
-      pool.ParallelFor(rows, 16, rowsOf);
+    ForEachPoint(pool, nx, ny, nz, [&](int i, int j, int k, std::size_t p) {
+      y[p] = this->Row(i, j, k, p, x.data());
+    });
   }
 };
 
@@ -122,7 +114,8 @@ public:
       const Operator& op = this->Level(fine, l);
       const std::size_t n = static_cast<std::size_t>(op.nx) * op.ny * op.nz;
       this->X[l].assign(n, 0.0);
-      this->B[l].assign(n, 0.0);
+      if (l > 0)
+        this->B[l].assign(n, 0.0);
       this->R[l].assign(n, 0.0);
     }
   }
@@ -132,12 +125,12 @@ public:
   void Apply(ThreadPool& pool, const Operator& fine, const std::vector<double>& rhs,
              std::vector<double>& out)
   {
-    std::vector<double>& b = this->B[0];
-    ForEachIndex(pool, b.size(), [&](std::size_t p) { b[p] = rhs[p]; });
+    // the grid level's right-hand side is rhs itself, and its iterate becomes out (the old out
+    // is the next cycle's scratch: every cycle overwrites its level's X before reading it)
+    this->Rhs = &rhs;
     this->Cycle(pool, fine, 0);
     out.resize(this->X[0].size());
-    const std::vector<double>& x = this->X[0];
-    ForEachIndex(pool, x.size(), [&](std::size_t p) { out[p] = x[p]; });
+    std::swap(out, this->X[0]);
   }
 
 private:
@@ -256,16 +249,31 @@ private:
     }
   }
 
-  void Jacobi(ThreadPool& pool, const Operator& op, std::size_t l, int sweeps)
+  const std::vector<double>& RightHandSide(std::size_t l) const
   {
-    std::vector<double>& x = this->X[l];
-    const std::vector<double>& b = this->B[l];
-    std::vector<double>& r = this->R[l];
+    return l == 0 ? *this->Rhs : this->B[l];
+  }
+
+  // damped Jacobi, x += omega (b - A x) / diag, `sweeps` times; fromZero: x is 0 before the
+  // first (which is then x = omega b / diag, without the product). Each sweep writes the new x
+  // into R (scratch here) and swaps: the same bits as forming A x first.
+  void Jacobi(ThreadPool& pool, const Operator& op, std::size_t l, int sweeps, bool fromZero)
+  {
+    const std::vector<double>& b = this->RightHandSide(l);
     const double omega = 0.8;
     for (int s = 0; s < sweeps; ++s)
     {
-      op.Apply(pool, x, r);
-      ForEachIndex(pool, x.size(), [&](std::size_t p) { x[p] += omega * (b[p] - r[p]) / op.diag[p]; });
+      std::vector<double>& x = this->X[l];
+      if (s == 0 && fromZero)
+      {
+        ForEachIndex(pool, x.size(), [&](std::size_t p) { x[p] = 0.0 + omega * (b[p] - 0.0) / op.diag[p]; });
+        continue;
+      }
+      std::vector<double>& next = this->R[l];
+      ForEachPoint(pool, op.nx, op.ny, op.nz, [&](int i, int j, int k, std::size_t p) {
+        next[p] = x[p] + omega * (b[p] - op.Row(i, j, k, p, x.data())) / op.diag[p];
+      });
+      std::swap(this->X[l], this->R[l]);
     }
   }
 
@@ -273,19 +281,18 @@ private:
   {
     const Operator& op = this->Level(fine, l);
     std::vector<double>& xl = this->X[l];
-    ForEachIndex(pool, xl.size(), [&](std::size_t p) { xl[p] = 0.0; });
     if (l == this->Coarse.size())
     {
-      this->SolveCoarsest(this->X[l], this->B[l]);
+      std::fill(xl.begin(), xl.end(), 0.0);
+      this->SolveCoarsest(xl, this->RightHandSide(l));
       return;
     }
-    this->Jacobi(pool, op, l, 2);
-    // restrict the residual: the sum over each coarse cell's fine cells
-    op.Apply(pool, this->X[l], this->R[l]);
+    this->Jacobi(pool, op, l, 2, true);
+    // restrict the residual b - A x: the sum over each coarse cell's fine cells
     const Operator& co = this->Coarse[l];
     std::vector<double>& bc = this->B[l + 1];
-    const std::vector<double>& bl = this->B[l];
-    const std::vector<double>& rl = this->R[l];
+    const std::vector<double>& bl = this->RightHandSide(l);
+    const double* x = this->X[l].data();
     ForEachPoint(pool, co.nx, co.ny, co.nz, [&](int ci, int cj, int ck, std::size_t C) {
       double sum = 0.0;
       for (int k = 2 * ck; k < std::min(2 * ck + 2, op.nz); ++k)
@@ -293,29 +300,32 @@ private:
           for (int i = 2 * ci; i < std::min(2 * ci + 2, op.nx); ++i)
           {
             const std::size_t p = (static_cast<std::size_t>(k) * op.ny + j) * op.nx + i;
-            sum += bl[p] - rl[p];
+            sum += bl[p] - op.Row(i, j, k, p, x);
           }
       bc[C] = sum;
     });
     this->Cycle(pool, fine, l + 1);
     // prolong: piecewise constant
     const std::vector<double>& xc = this->X[l + 1];
+    std::vector<double>& xf = this->X[l];
     ForEachPoint(pool, op.nx, op.ny, op.nz, [&](int i, int j, int k, std::size_t p) {
-      xl[p] += xc[(static_cast<std::size_t>(k / 2) * co.ny + j / 2) * co.nx + i / 2];
+      xf[p] += xc[(static_cast<std::size_t>(k / 2) * co.ny + j / 2) * co.nx + i / 2];
     });
-    this->Jacobi(pool, op, l, 2);
+    this->Jacobi(pool, op, l, 2, false);
   }
 
   std::vector<Operator> Coarse;
-  std::vector<std::vector<double>> X, B, R;
+  std::vector<std::vector<double>> X, B, R; // B[0] unused: the grid level's is Rhs
+  const std::vector<double>* Rhs = nullptr;
   std::vector<double> L; // Cholesky factor of the coarsest level, row-major lower triangle
   int CoarsestSize = 0;
 };
 
 // Deterministic parallel dot product: fixed chunks, summed in chunk order.
+constexpr std::size_t kDotGrain = 65536;
 double Dot(ThreadPool& pool, const std::vector<double>& a, const std::vector<double>& b)
 {
-  const std::size_t n = a.size(), grain = 65536;
+  const std::size_t n = a.size(), grain = kDotGrain;
   const std::size_t chunks = (n + grain - 1) / grain;
   std::vector<double> part(chunks, 0.0);
   pool.ParallelFor(n, grain, [&](std::size_t b0, std::size_t b1, int) {
@@ -475,14 +485,22 @@ Status SolveConjugateGradient(ThreadPool& pool, const Operator& A, const std::ve
   {
     A.Apply(pool, d, Ad);
     const double alpha = rz / Dot(pool, d, Ad);
-    pool.ParallelFor(n, 65536, [&](std::size_t b0, std::size_t b1, int) {
+    // the update and |r|^2 in one pass, per chunk of Dot's and in its order (the same bits)
+    std::vector<double> part((n + kDotGrain - 1) / kDotGrain, 0.0);
+    pool.ParallelFor(n, kDotGrain, [&](std::size_t b0, std::size_t b1, int) {
+      double rr = 0.0;
       for (std::size_t p = b0; p < b1; ++p)
       {
         x[p] += alpha * d[p];
         r[p] -= alpha * Ad[p];
+        rr += r[p] * r[p];
       }
+      part[b0 / kDotGrain] = rr;
     });
-    rel = std::sqrt(Dot(pool, r, r)) / bNorm;
+    double rr = 0.0;
+    for (double v : part)
+      rr += v;
+    rel = std::sqrt(rr) / bNorm;
     if (rel <= options.tolerance)
     {
       ++it;
