@@ -567,7 +567,13 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   result.diffusionIterations = 0;
   result.diffusionSeconds = 0.0;
   if (StoresWholeGrid(problem))
-    return ApplyMediaGuess(problem, options, result, nullptr);
+  {
+    st = ApplyMediaGuess(problem, options, result, nullptr);
+    // the march left the guess empty (directTermOnly); no diffusion guess replaced it: zero
+    if (st && result.mediaRadiance.points != problem.StoredPoints())
+      result.mediaRadiance.Resize(problem.StoredPoints());
+    return st;
+  }
   if (options.bootstrap || (options.diffusionGuess && options.guess == MediaGuess::Diffusion))
     result.guessNote = "the diffusion solve of a slab needs the ranks' communicator (ApplyMediaGuess): "
                        "the analytic guess (eqs. 8-9) was used, and no bootstrap";

@@ -65,7 +65,8 @@ struct InitialApproximationOptions
   OpticalDepthMethod opticalDepth = OpticalDepthMethod::Auto;
   // Set by RunInitialApproximation, not by callers: the backend computes the direct fluence and
   // optical depths only, where the source and the guess it would compute are replaced anyway
-  // (the collided source always; the guess by the diffusion solve on a whole grid, or by zero)
+  // (the collided source always; the guess by the diffusion solve on a whole grid, or by zero),
+  // and returns `source` and `mediaRadiance` empty (no device buffers, no download of them)
   bool directTermOnly = false;
   bool diffusionGuess = true; // false: start the media term from zero
   MediaGuess guess = MediaGuess::Diffusion;

@@ -613,8 +613,8 @@ public:
     {
       result.directFluence.assign(n, 0.0f);
       result.opticalDepth.assign(n * numLights, 0.0f);
-      result.source.Resize(n);
-      result.mediaRadiance.Resize(n);
+      result.source.Resize(options.directTermOnly ? 0 : n);
+      result.mediaRadiance.Resize(options.directTermOnly ? 0 : n);
     }
     catch (const std::bad_alloc&)
     {
@@ -651,8 +651,8 @@ public:
               problem.albedo.data(), problem.anisotropy.data(), marchField.data(),
               propagated ? depths.data() : nullptr,
               problem.lights.data(), problem.phaseTable.data(), result.directFluence.data(),
-              result.opticalDepth.data(), result.source.data.data(),
-              result.mediaRadiance.data.data());
+              result.opticalDepth.data(), prm.directOnly ? nullptr : result.source.data.data(),
+              prm.directOnly ? nullptr : result.mediaRadiance.data.data());
           }
         }
       });

@@ -737,8 +737,10 @@ public:
     if (st) st = Alloc(phase, problem.phaseTable.size() * 4, problem.phaseTable.data(), "the phase table");
     if (st) st = Alloc(direct, n * 4, nullptr, "the direct fluence");
     if (st) st = Alloc(depth, n * numLights * 4, nullptr, "the optical depth");
-    if (st) st = Alloc(source, n * RTE_NUM_DIRS * 4, nullptr, "the source");
-    if (st) st = Alloc(guess, n * RTE_NUM_DIRS * 4, nullptr, "the media radiance");
+    // (the direct term only: no source and guess on the device, nothing to download of them)
+    const std::size_t field = options.directTermOnly ? 0 : n * RTE_NUM_DIRS * 4;
+    if (st && field) st = Alloc(source, field, nullptr, "the source");
+    if (st && field) st = Alloc(guess, field, nullptr, "the media radiance");
     if (!st)
       return st;
     // Propagated: every light's (tau, tauE) over the whole grid first, shell by shell, in the
@@ -772,12 +774,12 @@ public:
     }
     result.directFluence.resize(n);
     result.opticalDepth.resize(n * numLights);
-    result.source.Resize(n);
-    result.mediaRadiance.Resize(n);
+    result.source.Resize(field ? n : 0);
+    result.mediaRadiance.Resize(field ? n : 0);
     st = rte::Download(direct, n * 4, result.directFluence.data(), "the direct fluence");
     if (st) st = rte::Download(depth, n * numLights * 4, result.opticalDepth.data(), "the optical depth");
-    if (st) st = rte::Download(source, n * RTE_NUM_DIRS * 4, result.source.data.data(), "the source");
-    if (st) st = rte::Download(guess, n * RTE_NUM_DIRS * 4, result.mediaRadiance.data.data(), "the guess");
+    if (st && field) st = rte::Download(source, field, result.source.data.data(), "the source");
+    if (st && field) st = rte::Download(guess, field, result.mediaRadiance.data.data(), "the guess");
     return st;
   }
 

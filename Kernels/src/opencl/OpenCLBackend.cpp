@@ -736,8 +736,10 @@ public:
     if (st) st = this->CL->Alloc(phase, problem.phaseTable.size() * 4, problem.phaseTable.data(), "the phase table");
     if (st) st = this->CL->Alloc(direct, n * 4, nullptr, "the direct fluence");
     if (st) st = this->CL->Alloc(depth, n * numLights * 4, nullptr, "the optical depth");
-    if (st) st = this->CL->Alloc(source, n * RTE_NUM_DIRS * 4, nullptr, "the source");
-    if (st) st = this->CL->Alloc(guess, n * RTE_NUM_DIRS * 4, nullptr, "the media radiance");
+    // (the direct term only: no source and guess on the device, nothing to read back of them)
+    const std::size_t field = options.directTermOnly ? 0 : n * RTE_NUM_DIRS * 4;
+    if (st && field) st = this->CL->Alloc(source, field, nullptr, "the source");
+    if (st && field) st = this->CL->Alloc(guess, field, nullptr, "the media radiance");
     if (!st)
       return st;
     // Propagated: every light's (tau, tauE) over the whole grid first, shell by shell, in the
@@ -772,8 +774,8 @@ public:
       e |= Arg(k, 9, phase.mem);
       e |= Arg(k, 10, direct.mem);
       e |= Arg(k, 11, depth.mem);
-      e |= Arg(k, 12, source.mem);
-      e |= Arg(k, 13, guess.mem);
+      e |= field ? Arg(k, 12, source.mem) : clSetKernelArg(k, 12, sizeof(cl_mem), nullptr);
+      e |= field ? Arg(k, 13, guess.mem) : clSetKernelArg(k, 13, sizeof(cl_mem), nullptr);
       if (e != CL_SUCCESS)
         return Status::Error(ErrorCode::BackendError, "setting the initial-approximation kernel's arguments failed");
       st = this->CL->Run1D(k, static_cast<std::size_t>(count), "the initial-approximation kernel");
@@ -784,12 +786,12 @@ public:
     }
     result.directFluence.resize(n);
     result.opticalDepth.resize(n * numLights);
-    result.source.Resize(n);
-    result.mediaRadiance.Resize(n);
+    result.source.Resize(field ? n : 0);
+    result.mediaRadiance.Resize(field ? n : 0);
     st = this->CL->Read(direct, 0, n * 4, result.directFluence.data());
     if (st) st = this->CL->Read(depth, 0, n * numLights * 4, result.opticalDepth.data());
-    if (st) st = this->CL->Read(source, 0, n * RTE_NUM_DIRS * 4, result.source.data.data());
-    if (st) st = this->CL->Read(guess, 0, n * RTE_NUM_DIRS * 4, result.mediaRadiance.data.data());
+    if (st && field) st = this->CL->Read(source, 0, field, result.source.data.data());
+    if (st && field) st = this->CL->Read(guess, 0, field, result.mediaRadiance.data.data());
     return st;
   }
 

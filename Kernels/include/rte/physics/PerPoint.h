@@ -42,8 +42,8 @@ RTE_FN RteVolume rteWholeVolume(RteLattice lat)
  * ((sigma_t, sigma_e) interleaved), then the direct fluence, optical depths, source and guess.
  * `depths` (may be 0): (tau, tauE) of each light at every point of the whole grid, computed
  * beforehand (rtePropagatePointAt; light l's at (l * whole points + q) * 2), used instead of
- * the march. prm.directOnly: only the direct fluence and the optical depths (the source and the
- * guess stay 0: RunInitialApproximation replaces them). */
+ * the march. prm.directOnly: only the direct fluence and the optical depths (source and guess are
+ * not written and may be 0: RunInitialApproximation replaces them). */
 RTE_FN void rteInitialApproximationAt(RteIndex p, RteParams prm, const RTE_GLOBAL float* extinction,
                                       const RTE_GLOBAL float* albedo,
                                       const RTE_GLOBAL float* anisotropy,
@@ -92,6 +92,8 @@ RTE_FN void rteInitialApproximationAt(RteIndex p, RteParams prm, const RTE_GLOBA
     depth[p * prm.numLights + l] = tau;
   }
   direct[p] = fluence;
+  if (prm.directOnly)
+    return;
   RTE_UNROLL
   for (int d = 0; d < RTE_NUM_DIRS; ++d)
   {
