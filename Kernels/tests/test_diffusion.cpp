@@ -11,7 +11,11 @@
 //  6. the bootstrap correction against an independent quadrature of the exact in-scattering
 //     along a step, for a linear fluence field (where the quadratic fit is exact);
 //  7. errors: a grid split over ranks, and a solve stopped before its tolerance, fail with a
-//     message naming what happened.
+//     message naming what happened; with the guess off (with or without the bootstrap) the
+//     media radiance is zero on every point;
+//  8. the host side of InitialApproximation does not depend on the thread count: the diffusion
+//     solve on 1 and 3 threads, and the whole stage (collided source, near-light scattering,
+//     diffusion guess) with RTE_NUM_THREADS 1 and 3, give the same bits.
 #include "Check.h"
 #include "rte/Backend.h"
 #include "rte/Diffusion.h"
@@ -20,6 +24,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <string>
 #include <vector>
@@ -260,14 +266,80 @@ int main()
         largest = std::max(largest, static_cast<double>(std::fabs(v)));
       std::printf("bootstrap without a guess: bootstrapped %d, largest guess value %g\n",
                   ia.bootstrapped ? 1 : 0, largest);
-      RTE_CHECK(st.Ok() && ia.bootstrapped && largest == 0.0,
-                "bootstrap without a guess: %s, bootstrapped %d, guess up to %g", st.message.c_str(),
-                ia.bootstrapped ? 1 : 0, largest);
+      RTE_CHECK(st.Ok() && ia.bootstrapped && largest == 0.0 &&
+                  ia.mediaRadiance.points == whole.StoredPoints(),
+                "bootstrap without a guess: %s, bootstrapped %d, guess up to %g, %zu of %zu points",
+                st.message.c_str(), ia.bootstrapped ? 1 : 0, largest, ia.mediaRadiance.points,
+                whole.StoredPoints());
+      // the guess off, no bootstrap: zero on every point (the march leaves it to the stage)
+      io.bootstrap = false;
+      st = rte::RunInitialApproximation(*cpu, whole, rte::BuildMarchField(whole), io, ia);
+      largest = 0.0;
+      for (float v : ia.mediaRadiance.data)
+        largest = std::max(largest, static_cast<double>(std::fabs(v)));
+      RTE_CHECK(st.Ok() && largest == 0.0 && ia.mediaRadiance.points == whole.StoredPoints() &&
+                  ia.source.points == whole.StoredPoints(),
+                "guess off: %s, guess up to %g on %zu of %zu points, source on %zu", st.message.c_str(),
+                largest, ia.mediaRadiance.points, whole.StoredPoints(), ia.source.points);
     }
     rte::DiffusionOptions bad;
     bad.tolerance = -1.0;
     st = rte::SolveDiffusion(problem, source, bad, d);
     RTE_CHECK(st.code == rte::ErrorCode::InvalidProperty, "tolerance -1 reports '%s'", st.message.c_str());
+  }
+
+  // 8
+  {
+    auto same = [](const auto& a, const auto& b) {
+      return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(a[0])) == 0);
+    };
+    rte::Problem problem = Box(40, 1.0, 1.0, 0.95); // 64000 points: the parallel loops run
+    std::vector<double> source(problem.StoredPoints(), 0.0);
+    source[(static_cast<std::size_t>(20) * 40 + 17) * 40 + 23] = 1.0;
+    source[(static_cast<std::size_t>(5) * 40 + 30) * 40 + 9] = 0.5;
+    rte::DiffusionResult one, three;
+    rte::DiffusionOptions o;
+    o.threads = 1;
+    rte::Status st1 = rte::SolveDiffusion(problem, source, o, one);
+    o.threads = 3;
+    rte::Status st3 = rte::SolveDiffusion(problem, source, o, three);
+    const bool equal = st1.Ok() && st3.Ok() && one.iterations == three.iterations &&
+      same(one.fluence, three.fluence) && same(one.current, three.current);
+    std::printf("diffusion solve on 1 and 3 threads: %d and %d CG iterations, same bits %d\n",
+                one.iterations, three.iterations, equal ? 1 : 0);
+    RTE_CHECK(equal, "the diffusion solve differs between 1 and 3 threads (%s / %s)",
+              st1.message.c_str(), st3.message.c_str());
+
+    // the whole stage, the light off the lattice inside the medium (near-light scattering on)
+    std::string note;
+    std::unique_ptr<rte::Backend> cpu = rte::CreateBackend(rte::BackendKind::CPU, &note, 2);
+    rte::Scene scene = rtetest::Cube(40, 1.0, 0.9);
+    scene.lights[0].position = { { 17.3, 21.6, 19.2 } };
+    rte::Problem whole;
+    RTE_CHECK(rte::MakeProblem(scene, rte::Slab(), whole).Ok(), "MakeProblem");
+    rte::InitialApproximationOptions io;
+    io.nearLightCells = 0;
+    rte::InitialApproximationResult r[2];
+    const char* counts[2] = { "1", "3" };
+    const char* before = std::getenv("RTE_NUM_THREADS");
+    const std::string saved = before ? before : "";
+    for (int t = 0; t < 2; ++t)
+    {
+      setenv("RTE_NUM_THREADS", counts[t], 1);
+      const rte::Status st = rte::RunInitialApproximation(*cpu, whole, rte::BuildMarchField(whole), io, r[t]);
+      RTE_CHECK(st.Ok(), "InitialApproximation with RTE_NUM_THREADS %s: %s", counts[t], st.message.c_str());
+    }
+    if (before)
+      setenv("RTE_NUM_THREADS", saved.c_str(), 1);
+    else
+      unsetenv("RTE_NUM_THREADS");
+    const bool stage = same(r[0].scatteredPower, r[1].scatteredPower) &&
+      same(r[0].source.data, r[1].source.data) && same(r[0].mediaRadiance.data, r[1].mediaRadiance.data) &&
+      same(r[0].nearLightFluence, r[1].nearLightFluence) && same(r[0].diffusionFluence, r[1].diffusionFluence) &&
+      !r[0].scatteredPower.empty() && !r[0].nearLightFluence.empty();
+    std::printf("InitialApproximation with RTE_NUM_THREADS 1 and 3: %d virtual lights, same bits %d\n",
+                r[0].nearLightVirtualLights, stage ? 1 : 0);
+    RTE_CHECK(stage, "InitialApproximation's host side differs between 1 and 3 threads");
   }
   return RTE_TEST_RESULT();
 }
