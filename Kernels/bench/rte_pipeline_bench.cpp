@@ -37,7 +37,7 @@ double Ms(Clock::time_point a, Clock::time_point b)
 struct StageTimes
 {
   double problem = 0, init = 0, march = 0, collided = 0, guess = 0, iterate = 0, render = 0;
-  int iterations = 0;
+  int iterations = 0, decadeChecks = 0;
   std::string stop;
   double Total() const { return problem + init + iterate + render; }
 };
@@ -78,6 +78,7 @@ rte::Status RunOnce(rte::Backend& backend, const rte::Scene& scene, bool warm,
   if (!st)
     return st;
   t.iterate = Ms(t2, t3);
+  t.decadeChecks = report.decadeChecks;
   t.iterations = report.iterations;
   t.stop = rte::StopReasonName(report.reason);
   rte::RenderInputs inputs;
@@ -95,9 +96,9 @@ rte::Status RunOnce(rte::Backend& backend, const rte::Scene& scene, bool warm,
 void Print(const char* what, int index, const StageTimes& t)
 {
   std::printf("%-13s %2d  problem %7.1f  InitialApproximation %8.1f (march %7.1f, collided %7.1f, "
-              "guess %7.1f)  FCCIteration %8.1f (%4d its, %s)  render %7.1f  total %8.1f ms\n",
-              what, index, t.problem, t.init, t.march, t.collided, t.guess, t.iterate, t.iterations,
-              t.stop.c_str(), t.render, t.Total());
+              "guess %7.1f)  FCCIteration %8.1f (%4d its, %2d decade checks, %s)  render %7.1f  total "
+              "%8.1f ms\n", what, index, t.problem, t.init, t.march, t.collided, t.guess, t.iterate,
+              t.iterations, t.decadeChecks, t.stop.c_str(), t.render, t.Total());
 }
 
 void Json(std::ostream& o, const StageTimes& t)
@@ -105,7 +106,8 @@ void Json(std::ostream& o, const StageTimes& t)
   o << "{\"problem_ms\": " << t.problem << ", \"initial_approximation_ms\": " << t.init
     << ", \"march_ms\": " << t.march << ", \"collided_source_ms\": " << t.collided
     << ", \"media_guess_ms\": " << t.guess << ", \"fcc_iteration_ms\": " << t.iterate
-    << ", \"iterations\": " << t.iterations << ", \"stop\": \"" << t.stop
+    << ", \"iterations\": " << t.iterations << ", \"decade_checks\": " << t.decadeChecks
+    << ", \"stop\": \"" << t.stop
     << "\", \"render_ms\": " << t.render << ", \"total_ms\": " << t.Total() << "}";
 }
 } // namespace

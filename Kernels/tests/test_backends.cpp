@@ -198,6 +198,35 @@ int main(int argc, char** argv)
   cloud.lights.push_back(l3);
   CompareBoth(*cpu, *other, "cloud, three lights", cloud);
 
+  // MeanRadiance on the device against the default (the whole field downloaded, summed on the
+  // host): the same bits, after a few sweeps of the cloud
+  {
+    rte::Problem problem;
+    RTE_CHECK(rte::MakeProblem(cloud, rte::Slab(), problem).Ok(), "MakeProblem");
+    rte::InitialApproximationResult init;
+    rte::Status ist = rte::RunInitialApproximation(*other, problem, rte::BuildMarchField(problem),
+                                                   rte::InitialApproximationOptions(), init);
+    std::unique_ptr<rte::IterationSession> session;
+    if (ist)
+      ist = other->CreateIteration(problem, init.source, init.mediaRadiance,
+                                   rte::IterationOptions().quadrature, session);
+    if (ist)
+      ist = session->Iterate(5, nullptr);
+    std::vector<float> device, host;
+    rte::Status a = ist, b = ist;
+    if (ist)
+    {
+      a = session->MeanRadiance(device);
+      b = session->rte::IterationSession::MeanRadiance(host);
+    }
+    const bool equal = a.Ok() && b.Ok() && device.size() == problem.StoredPoints() &&
+      device.size() == host.size() && std::memcmp(device.data(), host.data(), host.size() * sizeof(float)) == 0;
+    RTE_REPORT("MeanRadiance on the device: %zu values, the same bits as the default: %d", device.size(),
+               equal ? 1 : 0);
+    RTE_CHECK(equal, "MeanRadiance on the device differs from the default (%s / %s / %s)",
+              ist.message.c_str(), a.message.c_str(), b.message.c_str());
+  }
+
   // memory check: refused with both numbers
   SmallBackend small(*other);
   rte::SceneOptions big;

@@ -608,6 +608,28 @@ public:
     return rte::Download(this->Cur, radiance.data.size() * 4, radiance.data.data(), "the media radiance");
   }
 
+  // On the device (rteSynMean, the default's sum): one value per point comes back instead of
+  // the 12-direction field (the per-decade stopping test reads it at every check)
+  Status MeanRadiance(std::vector<float>& mean) override
+  {
+    const long long n = static_cast<long long>(this->Points);
+    mean.resize(this->Points);
+    if (n == 0)
+      return Status::Success();
+    if (!this->Mean.ptr)
+    {
+      const Status st = Alloc(this->Mean, this->Points * 4, nullptr, "the mean radiance");
+      if (!st)
+        return st;
+    }
+    SynSnapshotKernel<<<static_cast<unsigned>((n + kBlock - 1) / kBlock), kBlock>>>(n, n, this->Cur.f(),
+                                                                                  this->Mean.f());
+    const Status st = LaunchCheck("the mean-radiance kernel");
+    if (!st)
+      return st;
+    return rte::Download(this->Mean, this->Points * 4, mean.data(), "the mean radiance");
+  }
+
   Status ReadLayer(int storageLayer, std::vector<float>& values) override
   {
     values.resize(RTE_NUM_DIRS * this->Layer);
@@ -642,6 +664,7 @@ private:
   std::size_t Points, Layer;
   DeviceBuffer Cur, Next, Source, Extinction, Albedo, Anisotropy, Phase, Residual;
   DeviceBuffer Partials; // the sweep's block sums of the residual (2 doubles per block)
+  DeviceBuffer Mean;     // MeanRadiance's values (allocated on its first call)
   std::unique_ptr<CudaSynthetic> Synthetic;
   double* HostResidual = nullptr; // pinned
   double PageableResidual[2] = { 0.0, 0.0 };

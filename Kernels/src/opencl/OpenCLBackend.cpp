@@ -540,6 +540,13 @@ public:
     , Layer(problem.LayerPoints())
   {
   }
+  ~OpenCLIteration() override
+  {
+    if (this->MeanKernel)
+      clReleaseKernel(this->MeanKernel);
+  }
+  OpenCLIteration(const OpenCLIteration&) = delete;
+  OpenCLIteration& operator=(const OpenCLIteration&) = delete;
 
   Status Setup(const Problem& problem, const RadianceField& source, const RadianceField& initial)
   {
@@ -635,6 +642,37 @@ public:
     return this->CL.Read(this->Cur, 0, radiance.data.size() * sizeof(float), radiance.data.data());
   }
 
+  // On the device (rteSynMean, the default's sum): one value per point comes back instead of
+  // the 12-direction field (the per-decade stopping test reads it at every check)
+  Status MeanRadiance(std::vector<float>& mean) override
+  {
+    mean.resize(this->Points);
+    if (this->Points == 0)
+      return Status::Success();
+    if (!this->MeanKernel)
+    {
+      cl_int e = CL_SUCCESS;
+      this->MeanKernel = clCreateKernel(this->CL.Program, "rteSynSnapshotKernel", &e);
+      if (e != CL_SUCCESS)
+      {
+        this->MeanKernel = nullptr;
+        return Status::Error(ErrorCode::BackendError, "clCreateKernel rteSynSnapshotKernel: " + ClError(e));
+      }
+      const Status st = this->CL.Alloc(this->Mean, this->Points * sizeof(float), nullptr, "the mean radiance");
+      if (!st)
+        return st;
+    }
+    const cl_long n = static_cast<cl_long>(this->Points), stride = n;
+    cl_kernel k = this->MeanKernel;
+    const cl_int e = Arg(k, 0, n) | Arg(k, 1, stride) | Arg(k, 2, this->Cur.mem) | Arg(k, 3, this->Mean.mem);
+    if (e != CL_SUCCESS)
+      return Status::Error(ErrorCode::BackendError, "setting the mean-radiance kernel's arguments failed");
+    const Status st = this->CL.Enqueue1D(k, this->Points, "the mean-radiance kernel");
+    if (!st)
+      return st;
+    return this->CL.Read(this->Mean, 0, this->Points * sizeof(float), mean.data());
+  }
+
   Status ReadLayer(int storageLayer, std::vector<float>& values) override
   {
     values.resize(RTE_NUM_DIRS * this->Layer);
@@ -677,6 +715,8 @@ private:
   RteParams Params;
   std::size_t Points, Layer, Owned = 0, Groups = 0;
   Buffer Cur, Next, Source, Extinction, Albedo, Anisotropy, Phase, Partials;
+  Buffer Mean;                      // MeanRadiance's values (allocated on its first call)
+  cl_kernel MeanKernel = nullptr;
   std::unique_ptr<OpenCLSynthetic> Synthetic;
 };
 
