@@ -225,8 +225,11 @@ const char* StoppingTestName(StoppingTest test)
   return "Unknown";
 }
 
-void AccumulateDecades(const float* before, const float* after, std::size_t begin,
-                       std::size_t end, DecadeSums& sums)
+namespace
+{
+// The points [begin, end) into `sums`, in order.
+void AccumulateDecadesSerial(const float* before, const float* after, std::size_t begin,
+                             std::size_t end, DecadeSums& sums)
 {
   // floor(log10 v) without a logarithm per point (this runs over the grid at every check): the
   // binary exponent gives it to within one, a table of powers of ten settles it
@@ -254,6 +257,33 @@ void AccumulateDecades(const float* before, const float* after, std::size_t begi
     sums.change[bin] += std::fabs(v - static_cast<double>(before[p]));
     sums.magnitude[bin] += v;
   }
+}
+} // namespace
+
+void AccumulateDecades(const float* before, const float* after, std::size_t begin,
+                       std::size_t end, DecadeSums& sums)
+{
+  // fixed chunks of points on the host's threads, each chunk's sums added in chunk order: the
+  // same bits for any thread count (a check runs over the whole grid: 16.7M points at 256^3)
+  constexpr std::size_t kChunk = 65536;
+  const std::size_t n = end > begin ? end - begin : 0;
+  const std::size_t chunks = (n + kChunk - 1) / kChunk;
+  if (chunks <= 1)
+  {
+    AccumulateDecadesSerial(before, after, begin, end, sums);
+    return;
+  }
+  std::vector<DecadeSums> part(chunks);
+  ThreadPool pool(ThreadPool::DefaultThreads(0));
+  pool.ParallelFor(n, kChunk, [&](std::size_t b0, std::size_t b1, int) {
+    AccumulateDecadesSerial(before, after, begin + b0, begin + b1, part[b0 / kChunk]);
+  });
+  for (const DecadeSums& c : part)
+    for (int b = 0; b < DecadeSums::kBins; ++b)
+    {
+      sums.change[b] += c.change[b];
+      sums.magnitude[b] += c.magnitude[b];
+    }
 }
 
 double DecadeResidual(const DecadeSums& sums, int decades, int sweeps)
@@ -1428,7 +1458,7 @@ private:
     {
       return Status::Success(); // too soon after the snapshot: keep sweeping
     }
-    std::vector<float> now;
+    std::vector<float>& now = this->DecadeNow; // (kept: no new grid-sized buffer per check)
     Status st = this->Session->MeanRadiance(now);
     const std::size_t layer = static_cast<std::size_t>(this->Lat.nx) * this->Lat.ny;
     const std::size_t begin = static_cast<std::size_t>(this->Lat.kBegin) * layer;
@@ -1501,7 +1531,7 @@ private:
   double LastRho = -1.0; // the contraction rate seen at the previous residual
   // StoppingTest Decades: the mean radiance at the last check, its iteration, and the sweeps
   // to wait before the next measurement
-  std::vector<float> DecadeSnapshot;
+  std::vector<float> DecadeSnapshot, DecadeNow;
   int DecadeSnapshotIteration = 0;
   int DecadeGap = 1;
   // halo buffers
