@@ -106,8 +106,8 @@ constexpr std::size_t kSyntheticLargeGridPoints = std::size_t(128) * 128 * 128;
 // Kernels.Acceleration.CUDA passes, the same iterations as the CPU backend), but it does not pay
 // there: the operator and its multigrid are built on the host (the acceleration's time, nearly
 // constant in the iteration count, so mostly that set-up, serial then: 0.06 s at 64^3, 0.55 s at
-// 128^3, 4.9 s at 256^3; on the thread pool since, a third less on the VM's 2 threads, not
-// re-measured on a GPU host), against plain sweeps of 0.07 ms (128x128x64) to 1 ms (256^3) on the device;
+// 128^3, 4.9 s at 256^3; on the thread pool since: 0.037 / 0.228 / 2.06 s on the H200's 16
+// cores, and the accelerated solve at 128^3 took 0.42 s against 0.072 s plain), against plain sweeps of 0.07 ms (128x128x64) to 1 ms (256^3) on the device;
 // at albedo 0.99 on 64^3 the plain iteration reached the accelerated error in 0.3x its time
 // (BENCHMARKS.md). Diffusion synthetic uses it on CUDA.
 constexpr bool kSyntheticAutoOnCuda = false;
