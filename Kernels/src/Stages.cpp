@@ -1618,53 +1618,77 @@ EnergyBalance ComputeEnergyBalance(const Problem& problem, const std::vector<flo
   const float volume = lat.sx * lat.sy * lat.sz;
   float stepLength[3];
   rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
-  float incoming[RTE_NUM_DIRS], outgoing[RTE_NUM_DIRS], q[RTE_NUM_DIRS];
   const std::vector<double> collided = CollidedPowerAllLights(problem, opticalDepth);
   const std::vector<char> scatters = ScatteringCells(problem);
-  for (int k = lat.kBegin; k < lat.kEnd; ++k)
+  // per owned layer on the host's threads, the layers' sums added in layer order (the same bits
+  // for any thread count)
+  struct LayerSums
   {
-    for (int j = 0; j < lat.ny; ++j)
+    double mediaAbsorbed = 0, mediaAbsorbedFromFluence = 0, mediaEscaped = 0, sourcePower = 0,
+           directScattered = 0, directAbsorbed = 0, directCollided = 0;
+  };
+  const int owned = std::max(lat.kEnd - lat.kBegin, 0);
+  std::vector<LayerSums> layers(static_cast<std::size_t>(owned));
+  ThreadPool pool(ThreadPool::DefaultThreads(0));
+  pool.ParallelFor(static_cast<std::size_t>(owned), 1, [&](std::size_t l0, std::size_t l1, int) {
+    float incoming[RTE_NUM_DIRS], outgoing[RTE_NUM_DIRS], q[RTE_NUM_DIRS];
+    for (std::size_t l = l0; l < l1; ++l)
     {
-      for (int i = 0; i < lat.nx; ++i)
+      LayerSums& t = layers[l];
+      const int k = lat.kBegin + static_cast<int>(l);
+      for (int j = 0; j < lat.ny; ++j)
       {
-        const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
-        const float g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
-        float kappa[5];
-        rtePhaseKernel(problem.phaseTable.data(), g, kappa);
-        const int inflow = rteGatherIncoming(radiance.data.data(), lat, i, j, k, incoming);
-        int outside = 0;
-        for (int d = 0; d < RTE_NUM_DIRS; ++d)
+        for (int i = 0; i < lat.nx; ++i)
         {
-          outgoing[d] = radiance.data[d * n + p];
-          q[d] = source.data[d * n + p];
-          int ox, oy, oz;
-          rteDirectionOffset(d, &ox, &oy, &oz);
-          const int a = i + ox, bb = j + oy, c = k + oz;
-          if (a < 0 || a >= lat.nx || bb < 0 || bb >= lat.ny || c < 0 || c >= lat.nz)
+          const std::size_t p = (static_cast<std::size_t>(k) * lat.ny + j) * lat.nx + i;
+          const float g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
+          float kappa[5];
+          rtePhaseKernel(problem.phaseTable.data(), g, kappa);
+          const int inflow = rteGatherIncoming(radiance.data.data(), lat, i, j, k, incoming);
+          int outside = 0;
+          for (int d = 0; d < RTE_NUM_DIRS; ++d)
           {
-            outside |= 1 << d;
+            outgoing[d] = radiance.data[d * n + p];
+            q[d] = source.data[d * n + p];
+            int ox, oy, oz;
+            rteDirectionOffset(d, &ox, &oy, &oz);
+            const int a = i + ox, bb = j + oy, c = k + oz;
+            if (a < 0 || a >= lat.nx || bb < 0 || bb >= lat.ny || c < 0 || c >= lat.nz)
+            {
+              outside |= 1 << d;
+            }
           }
+          float alpha3[3], weight[3];
+          rtePlaneOpacities(problem.extinction[p], stepLength, alpha3);
+          rteInScatterWeights(InScatterRule(quadrature), alpha3, weight);
+          float absorbed, escaped, sourcePower;
+          rteMediaBalancePoint(incoming, outgoing, weight, q, inflow, outside, problem.extinction[p],
+                               problem.albedo[p], kappa, stepLength, volume, &absorbed, &escaped,
+                               &sourcePower);
+          t.mediaAbsorbed += absorbed;
+          t.mediaAbsorbedFromFluence += (1.0 - problem.albedo[p]) * problem.extinction[p] *
+            rteMediaFluencePoint(incoming, outgoing, weight) * volume;
+          t.mediaEscaped += escaped;
+          t.sourcePower += sourcePower;
+          // what the source hands to the media term (ScatteringCells)
+          if (scatters[p])
+            t.directScattered += problem.albedo[p] * collided[p];
+          // the direct light's collisions in the cell (rte/Collided.h), of which 1 - a absorbed
+          t.directAbsorbed += (1.0 - problem.albedo[p]) * collided[p];
+          t.directCollided += collided[p];
         }
-        float alpha3[3], weight[3];
-        rtePlaneOpacities(problem.extinction[p], stepLength, alpha3);
-        rteInScatterWeights(InScatterRule(quadrature), alpha3, weight);
-        float absorbed, escaped, sourcePower;
-        rteMediaBalancePoint(incoming, outgoing, weight, q, inflow, outside, problem.extinction[p],
-                             problem.albedo[p], kappa, stepLength, volume, &absorbed, &escaped,
-                             &sourcePower);
-        b.mediaAbsorbed += absorbed;
-        b.mediaAbsorbedFromFluence += (1.0 - problem.albedo[p]) * problem.extinction[p] *
-          rteMediaFluencePoint(incoming, outgoing, weight) * volume;
-        b.mediaEscaped += escaped;
-        b.sourcePower += sourcePower;
-        // what the source hands to the media term (ScatteringCells)
-        if (scatters[p])
-          b.directScattered += problem.albedo[p] * collided[p];
-        // the direct light's collisions in the cell (rte/Collided.h), of which 1 - a absorbed
-        b.directAbsorbed += (1.0 - problem.albedo[p]) * collided[p];
-        b.directCollided += collided[p];
       }
     }
+  });
+  for (const LayerSums& t : layers)
+  {
+    b.mediaAbsorbed += t.mediaAbsorbed;
+    b.mediaAbsorbedFromFluence += t.mediaAbsorbedFromFluence;
+    b.mediaEscaped += t.mediaEscaped;
+    b.sourcePower += t.sourcePower;
+    b.directScattered += t.directScattered;
+    b.directAbsorbed += t.directAbsorbed;
+    b.directCollided += t.directCollided;
   }
   for (const RteLight& l : problem.lights)
   {
