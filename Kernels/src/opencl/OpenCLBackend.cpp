@@ -658,6 +658,10 @@ public:
         this->MeanKernel = nullptr;
         return Status::Error(ErrorCode::BackendError, "clCreateKernel rteSynSnapshotKernel: " + ClError(e));
       }
+    }
+    if (!this->Mean.mem)
+    {
+      // (apart from the kernel: a failed allocation is tried again on the next call)
       const Status st = this->CL.Alloc(this->Mean, this->Points * sizeof(float), nullptr, "the mean radiance");
       if (!st)
         return st;
