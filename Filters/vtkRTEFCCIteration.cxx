@@ -411,6 +411,11 @@ struct vtkRTEFCCIteration::Run
     rtevtk::SetFieldString(fd, "FCCIterationBackend", this->Backend->Description());
     rtevtk::SetFieldValue(fd, "FCCIterationSeconds", report.seconds);
     rtevtk::SetFieldValue(fd, "CommunicationSeconds", report.communicationSeconds);
+    // inside FCCIterationSeconds: the backend's session (buffers, uploads), the per-decade checks,
+    // the download of the result
+    rtevtk::SetFieldValue(fd, "SessionSeconds", report.sessionSeconds);
+    rtevtk::SetFieldValue(fd, "DecadeCheckSeconds", report.decadeSeconds);
+    rtevtk::SetFieldValue(fd, "DownloadSeconds", report.downloadSeconds);
     rtevtk::SetFieldValue(fd, "SecondsPerIteration",
       report.iterations > 0 ? report.seconds / report.iterations : 0.0);
     rtevtk::SetFieldValue(fd, "NumberOfRanks", this->Slab.parallel.size);

@@ -757,6 +757,10 @@ struct vtkRTEInitialApproximation::Run
     rtevtk::SetFieldValue(fd, "NearLightScatteredFraction", result.nearLightScatteredFraction);
     rtevtk::SetFieldValue(fd, "DiffusionIterations", result.diffusionIterations);
     rtevtk::SetFieldValue(fd, "DiffusionSeconds", result.diffusionSeconds);
+    // where the diffusion solve's conjugate gradients ran ("host" or the GPU backend), and why
+    // not on the backend's device when it has none
+    rtevtk::SetFieldString(fd, "DiffusionSolvedOn", result.diffusionSolvedOn);
+    rtevtk::SetFieldString(fd, "DiffusionDeviceNote", result.diffusionDeviceNote);
     rtevtk::SetFieldString(fd, "Effects", rte::EffectsName(effects.chosen));
     rtevtk::SetFieldString(fd, "EffectsRequested", rte::EffectsName(effects.requested));
     rtevtk::SetFieldString(fd, "EffectsReport", effects.Report());

@@ -37,6 +37,7 @@ double Ms(Clock::time_point a, Clock::time_point b)
 struct StageTimes
 {
   double problem = 0, init = 0, march = 0, collided = 0, guess = 0, iterate = 0, render = 0;
+  double session = 0, decades = 0, download = 0; // inside iterate
   int iterations = 0, decadeChecks = 0;
   std::string stop;
   double Total() const { return problem + init + iterate + render; }
@@ -79,6 +80,9 @@ rte::Status RunOnce(rte::Backend& backend, const rte::Scene& scene, bool warm,
     return st;
   t.iterate = Ms(t2, t3);
   t.decadeChecks = report.decadeChecks;
+  t.session = 1000.0 * report.sessionSeconds;
+  t.decades = 1000.0 * report.decadeSeconds;
+  t.download = 1000.0 * report.downloadSeconds;
   t.iterations = report.iterations;
   t.stop = rte::StopReasonName(report.reason);
   rte::RenderInputs inputs;
@@ -96,9 +100,10 @@ rte::Status RunOnce(rte::Backend& backend, const rte::Scene& scene, bool warm,
 void Print(const char* what, int index, const StageTimes& t)
 {
   std::printf("%-13s %2d  problem %7.1f  InitialApproximation %8.1f (march %7.1f, collided %7.1f, "
-              "guess %7.1f)  FCCIteration %8.1f (%4d its, %2d decade checks, %s)  render %7.1f  total "
-              "%8.1f ms\n", what, index, t.problem, t.init, t.march, t.collided, t.guess, t.iterate,
-              t.iterations, t.decadeChecks, t.stop.c_str(), t.render, t.Total());
+              "guess %7.1f)  FCCIteration %8.1f (%4d its, session %6.1f, %2d decade checks %6.1f, "
+              "download %6.1f, %s)  render %7.1f  total %8.1f ms\n", what, index, t.problem, t.init,
+              t.march, t.collided, t.guess, t.iterate, t.iterations, t.session, t.decadeChecks,
+              t.decades, t.download, t.stop.c_str(), t.render, t.Total());
 }
 
 void Json(std::ostream& o, const StageTimes& t)
@@ -107,6 +112,8 @@ void Json(std::ostream& o, const StageTimes& t)
     << ", \"march_ms\": " << t.march << ", \"collided_source_ms\": " << t.collided
     << ", \"media_guess_ms\": " << t.guess << ", \"fcc_iteration_ms\": " << t.iterate
     << ", \"iterations\": " << t.iterations << ", \"decade_checks\": " << t.decadeChecks
+    << ", \"session_ms\": " << t.session << ", \"decade_check_ms\": " << t.decades
+    << ", \"download_ms\": " << t.download
     << ", \"stop\": \"" << t.stop
     << "\", \"render_ms\": " << t.render << ", \"total_ms\": " << t.Total() << "}";
 }

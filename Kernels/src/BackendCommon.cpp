@@ -1,5 +1,6 @@
 #include "BackendCommon.h"
 #include "rte/Acceleration.h"
+#include "rte/Stages.h"
 
 #include <algorithm>
 #include <cmath>
@@ -238,6 +239,28 @@ Status IterationSession::MeanRadiance(std::vector<float>& mean)
       s += field.data[d * field.points + p];
     mean[p] = s * (1.0f / RTE_NUM_DIRS);
   }
+  return Status::Success();
+}
+
+Status Backend::SolveDiffusionSystem(const DiffusionSystem&, std::vector<double>&, int&, double&)
+{
+  return Status::Error(ErrorCode::BackendUnavailable, this->Description() + " has no device-side diffusion solve");
+}
+
+Status IterationSession::AccumulateDecadeSums(std::size_t begin, std::size_t end, bool measure,
+                                              DecadeSums& sums)
+{
+  Status st = this->MeanRadiance(this->DecadeNow);
+  if (!st)
+    return st;
+  if (this->DecadeNow.size() < end)
+    return Status::Error(ErrorCode::BackendError, "MeanRadiance returned " +
+      std::to_string(this->DecadeNow.size()) + " values for " + std::to_string(end) + " stored points");
+  if (measure && this->DecadeSnapshot.size() == this->DecadeNow.size())
+    AccumulateDecades(this->DecadeSnapshot.data(), this->DecadeNow.data(), begin, end, sums);
+  else if (measure)
+    return Status::Error(ErrorCode::InvalidState, "the per-decade sums were asked for before a snapshot");
+  this->DecadeSnapshot.swap(this->DecadeNow); // (both kept: no new grid-sized buffer per check)
   return Status::Success();
 }
 

@@ -54,36 +54,132 @@ void ForEachIndex(ThreadPool& pool, std::size_t n, const F& f)
     pool.ParallelFor(n, 65536, chunk);
 }
 
-// The 7-point operator A phi = sum_faces G (phi_p - phi_q) + (sum_boundary G_b + sigma_a V) phi_p:
-// G[a][p] is the conductance of the face between p and p + e_a (0 on the last layer along a),
-// diag[p] everything on phi_p.
-struct Operator
+// The 7-point operator A phi = sum_faces G (phi_p - phi_q) + (sum_boundary G_b + sigma_a V) phi_p
+// (rte::DiffusionLevel; its row is rteDiffRow, rte/DiffusionKernels.h)
+using Operator = DiffusionLevel;
+
+void ApplyOperator(ThreadPool& pool, const Operator& op, const std::vector<double>& x, std::vector<double>& y)
 {
-  int nx = 0, ny = 0, nz = 0;
-  std::vector<float> G[3];
-  std::vector<double> diag;
+  ForEachPoint(pool, op.nx, op.ny, op.nz, [&](int i, int j, int k, std::size_t p) {
+    y[p] = op.Row(i, j, k, p, x.data());
+  });
+}
 
-  // (A x)[p] of the point p = (i, j, k)
-  double Row(int i, int j, int k, std::size_t p, const double* x) const
-  {
-    const std::size_t sx = 1, sy = static_cast<std::size_t>(nx), sz = sy * ny;
-    double v = diag[p] * x[p];
-    if (i + 1 < nx) v -= G[0][p] * x[p + sx];
-    if (i > 0) v -= G[0][p - sx] * x[p - sx];
-    if (j + 1 < ny) v -= G[1][p] * x[p + sy];
-    if (j > 0) v -= G[1][p - sy] * x[p - sy];
-    if (k + 1 < nz) v -= G[2][p] * x[p + sz];
-    if (k > 0) v -= G[2][p - sz] * x[p - sz];
-    return v;
-  }
+// A coarse level: 2 x 2 x 2 cells agglomerate into one (see Multigrid below)
+// (gathered per coarse cell: its fine cells in the order a serial pass over the fine grid
+// visits them, so the sums are the same to the bit)
+Operator Coarsen(ThreadPool& pool, const Operator& f)
+{
+  Operator c;
+  c.nx = (f.nx + 1) / 2;
+  c.ny = (f.ny + 1) / 2;
+  c.nz = (f.nz + 1) / 2;
+  const std::size_t nc = static_cast<std::size_t>(c.nx) * c.ny * c.nz;
+  c.diag.assign(nc, 0.0);
+  for (int a = 0; a < 3; ++a)
+    c.G[a].assign(nc, 0.0f);
+  const std::size_t fs[3] = { 1, static_cast<std::size_t>(f.nx), static_cast<std::size_t>(f.nx) * f.ny };
+  const std::size_t cs[3] = { 1, static_cast<std::size_t>(c.nx), static_cast<std::size_t>(c.nx) * c.ny };
+  const int fd[3] = { f.nx, f.ny, f.nz };
+  ForEachPoint(pool, c.nx, c.ny, c.nz, [&](int ci, int cj, int ck, std::size_t C) {
+    for (int k = 2 * ck; k < std::min(2 * ck + 2, f.nz); ++k)
+      for (int j = 2 * cj; j < std::min(2 * cj + 2, f.ny); ++j)
+        for (int i = 2 * ci; i < std::min(2 * ci + 2, f.nx); ++i)
+        {
+          const std::size_t p = (static_cast<std::size_t>(k) * f.ny + j) * f.nx + i;
+          const int fi[3] = { i, j, k };
+          // the fine cell's absorption and boundary leakage: its diagonal minus its faces
+          double m = f.diag[p];
+          for (int a = 0; a < 3; ++a)
+          {
+            if (fi[a] + 1 < fd[a])
+              m -= f.G[a][p];
+            if (fi[a] > 0)
+              m -= f.G[a][p - fs[a]];
+          }
+          c.diag[C] += m;
+          for (int a = 0; a < 3; ++a)
+            if (fi[a] + 1 < fd[a] && (fi[a] & 1)) // a face between two coarse cells
+              c.G[a][C] += 0.5f * f.G[a][p];
+        }
+  });
+  // each coarse face on the diagonals of its two cells: the lower neighbours' faces first,
+  // then the cell's own, as a serial pass adds them
+  const int cd[3] = { c.nx, c.ny, c.nz };
+  ForEachPoint(pool, c.nx, c.ny, c.nz, [&](int i, int j, int k, std::size_t C) {
+    const int ci[3] = { i, j, k };
+    for (int a = 2; a >= 0; --a)
+      if (ci[a] > 0)
+        c.diag[C] += c.G[a][C - cs[a]];
+    for (int a = 0; a < 3; ++a)
+      if (ci[a] + 1 < cd[a])
+        c.diag[C] += c.G[a][C];
+  });
+  return c;
+}
 
-  void Apply(ThreadPool& pool, const std::vector<double>& x, std::vector<double>& y) const
+// The dense matrix of a (small) level, row-major
+std::vector<double> DenseMatrix(const Operator& op)
+{
+  const std::size_t n = op.Cells();
+  std::vector<double> m(n * n, 0.0);
+  const std::size_t st[3] = { 1, static_cast<std::size_t>(op.nx), static_cast<std::size_t>(op.nx) * op.ny };
+  const int d[3] = { op.nx, op.ny, op.nz };
+  for (int k = 0; k < op.nz; ++k)
+    for (int j = 0; j < op.ny; ++j)
+      for (int i = 0; i < op.nx; ++i)
+      {
+        const std::size_t p = (static_cast<std::size_t>(k) * op.ny + j) * op.nx + i;
+        const int c[3] = { i, j, k };
+        m[p * n + p] = op.diag[p];
+        for (int a = 0; a < 3; ++a)
+          if (c[a] + 1 < d[a])
+          {
+            m[p * n + p + st[a]] = -op.G[a][p];
+            m[(p + st[a]) * n + p] = -op.G[a][p];
+          }
+      }
+  return m;
+}
+
+// In place: the lower Cholesky factor of the dense symmetric positive definite `m` (n x n)
+void CholeskyInPlace(std::vector<double>& m, int n)
+{
+  for (int c = 0; c < n; ++c)
   {
-    ForEachPoint(pool, nx, ny, nz, [&](int i, int j, int k, std::size_t p) {
-      y[p] = this->Row(i, j, k, p, x.data());
-    });
+    double v = m[static_cast<std::size_t>(c) * n + c];
+    for (int k = 0; k < c; ++k)
+      v -= m[static_cast<std::size_t>(c) * n + k] * m[static_cast<std::size_t>(c) * n + k];
+    const double diag = std::sqrt(std::max(v, 1e-300));
+    m[static_cast<std::size_t>(c) * n + c] = diag;
+    for (int r = c + 1; r < n; ++r)
+    {
+      double w = m[static_cast<std::size_t>(r) * n + c];
+      for (int k = 0; k < c; ++k)
+        w -= m[static_cast<std::size_t>(r) * n + k] * m[static_cast<std::size_t>(c) * n + k];
+      m[static_cast<std::size_t>(r) * n + c] = w / diag;
+    }
   }
-};
+}
+
+// x from L L^T x = b (L from CholeskyInPlace, its lower triangle)
+void CholeskySolve(const std::vector<double>& L, int n, std::vector<double>& x, const std::vector<double>& b)
+{
+  for (int r = 0; r < n; ++r)
+  {
+    double v = b[r];
+    for (int k = 0; k < r; ++k)
+      v -= L[static_cast<std::size_t>(r) * n + k] * x[k];
+    x[r] = v / L[static_cast<std::size_t>(r) * n + r];
+  }
+  for (int r = n - 1; r >= 0; --r)
+  {
+    double v = x[r];
+    for (int k = r + 1; k < n; ++k)
+      v -= L[static_cast<std::size_t>(k) * n + r] * x[k];
+    x[r] = v / L[static_cast<std::size_t>(r) * n + r];
+  }
+}
 
 // A geometric multigrid V-cycle used as the conjugate gradients' preconditioner: 2 x 2 x 2 cells
 // agglomerate into one coarse cell; a coarse face conducts half the sum of the fine faces it
@@ -139,114 +235,17 @@ private:
     return l == 0 ? fine : this->Coarse[l - 1];
   }
 
-  // (gathered per coarse cell: its fine cells in the order a serial pass over the fine grid
-  // visits them, so the sums are the same to the bit)
-  static Operator Coarsen(ThreadPool& pool, const Operator& f)
-  {
-    Operator c;
-    c.nx = (f.nx + 1) / 2;
-    c.ny = (f.ny + 1) / 2;
-    c.nz = (f.nz + 1) / 2;
-    const std::size_t nc = static_cast<std::size_t>(c.nx) * c.ny * c.nz;
-    c.diag.assign(nc, 0.0);
-    for (int a = 0; a < 3; ++a)
-      c.G[a].assign(nc, 0.0f);
-    const std::size_t fs[3] = { 1, static_cast<std::size_t>(f.nx), static_cast<std::size_t>(f.nx) * f.ny };
-    const std::size_t cs[3] = { 1, static_cast<std::size_t>(c.nx), static_cast<std::size_t>(c.nx) * c.ny };
-    const int fd[3] = { f.nx, f.ny, f.nz };
-    ForEachPoint(pool, c.nx, c.ny, c.nz, [&](int ci, int cj, int ck, std::size_t C) {
-      for (int k = 2 * ck; k < std::min(2 * ck + 2, f.nz); ++k)
-        for (int j = 2 * cj; j < std::min(2 * cj + 2, f.ny); ++j)
-          for (int i = 2 * ci; i < std::min(2 * ci + 2, f.nx); ++i)
-          {
-            const std::size_t p = (static_cast<std::size_t>(k) * f.ny + j) * f.nx + i;
-            const int fi[3] = { i, j, k };
-            // the fine cell's absorption and boundary leakage: its diagonal minus its faces
-            double m = f.diag[p];
-            for (int a = 0; a < 3; ++a)
-            {
-              if (fi[a] + 1 < fd[a])
-                m -= f.G[a][p];
-              if (fi[a] > 0)
-                m -= f.G[a][p - fs[a]];
-            }
-            c.diag[C] += m;
-            for (int a = 0; a < 3; ++a)
-              if (fi[a] + 1 < fd[a] && (fi[a] & 1)) // a face between two coarse cells
-                c.G[a][C] += 0.5f * f.G[a][p];
-          }
-    });
-    // each coarse face on the diagonals of its two cells: the lower neighbours' faces first,
-    // then the cell's own, as a serial pass adds them
-    const int cd[3] = { c.nx, c.ny, c.nz };
-    ForEachPoint(pool, c.nx, c.ny, c.nz, [&](int i, int j, int k, std::size_t C) {
-      const int ci[3] = { i, j, k };
-      for (int a = 2; a >= 0; --a)
-        if (ci[a] > 0)
-          c.diag[C] += c.G[a][C - cs[a]];
-      for (int a = 0; a < 3; ++a)
-        if (ci[a] + 1 < cd[a])
-          c.diag[C] += c.G[a][C];
-    });
-    return c;
-  }
-
   // Dense Cholesky factor of the coarsest operator (at most 512 unknowns).
   void Factor(const Operator& op)
   {
-    const int n = op.nx * op.ny * op.nz;
-    this->CoarsestSize = n;
-    this->L.assign(static_cast<std::size_t>(n) * n, 0.0);
-    const std::size_t st[3] = { 1, static_cast<std::size_t>(op.nx), static_cast<std::size_t>(op.nx) * op.ny };
-    const int d[3] = { op.nx, op.ny, op.nz };
-    for (int k = 0; k < op.nz; ++k)
-      for (int j = 0; j < op.ny; ++j)
-        for (int i = 0; i < op.nx; ++i)
-        {
-          const std::size_t p = (static_cast<std::size_t>(k) * op.ny + j) * op.nx + i;
-          const int c[3] = { i, j, k };
-          this->L[p * n + p] = op.diag[p];
-          for (int a = 0; a < 3; ++a)
-            if (c[a] + 1 < d[a])
-            {
-              this->L[p * n + p + st[a]] = -op.G[a][p];
-              this->L[(p + st[a]) * n + p] = -op.G[a][p];
-            }
-        }
-    for (int c = 0; c < n; ++c)
-    {
-      double v = this->L[static_cast<std::size_t>(c) * n + c];
-      for (int k = 0; k < c; ++k)
-        v -= this->L[static_cast<std::size_t>(c) * n + k] * this->L[static_cast<std::size_t>(c) * n + k];
-      const double diag = std::sqrt(std::max(v, 1e-300));
-      this->L[static_cast<std::size_t>(c) * n + c] = diag;
-      for (int r = c + 1; r < n; ++r)
-      {
-        double w = this->L[static_cast<std::size_t>(r) * n + c];
-        for (int k = 0; k < c; ++k)
-          w -= this->L[static_cast<std::size_t>(r) * n + k] * this->L[static_cast<std::size_t>(c) * n + k];
-        this->L[static_cast<std::size_t>(r) * n + c] = w / diag;
-      }
-    }
+    this->CoarsestSize = static_cast<int>(op.Cells());
+    this->L = DenseMatrix(op);
+    CholeskyInPlace(this->L, this->CoarsestSize);
   }
 
   void SolveCoarsest(std::vector<double>& x, const std::vector<double>& b) const
   {
-    const int n = this->CoarsestSize;
-    for (int r = 0; r < n; ++r)
-    {
-      double v = b[r];
-      for (int k = 0; k < r; ++k)
-        v -= this->L[static_cast<std::size_t>(r) * n + k] * x[k];
-      x[r] = v / this->L[static_cast<std::size_t>(r) * n + r];
-    }
-    for (int r = n - 1; r >= 0; --r)
-    {
-      double v = x[r];
-      for (int k = r + 1; k < n; ++k)
-        v -= this->L[static_cast<std::size_t>(k) * n + r] * x[k];
-      x[r] = v / this->L[static_cast<std::size_t>(r) * n + r];
-    }
+    CholeskySolve(this->L, this->CoarsestSize, x, b);
   }
 
   const std::vector<double>& RightHandSide(std::size_t l) const
@@ -483,7 +482,7 @@ Status SolveConjugateGradient(ThreadPool& pool, const Operator& A, const std::ve
   int it = 0;
   for (; it < maxIt; ++it)
   {
-    A.Apply(pool, d, Ad);
+    ApplyOperator(pool, A, d, Ad);
     const double alpha = rz / Dot(pool, d, Ad);
     // the update and |r|^2 in one pass, per chunk of Dot's and in its order (the same bits)
     std::vector<double> part((n + kDotGrain - 1) / kDotGrain, 0.0);
@@ -554,7 +553,7 @@ void WriteFluenceAndCurrent(ThreadPool& pool, const RteLattice& lat, const CellG
 
 Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSource,
                       const DiffusionOptions& options, DiffusionResult& result,
-                      const ProgressFunction& progress)
+                      const ProgressFunction& progress, Backend* device)
 {
   const auto t0 = std::chrono::steady_clock::now();
   result = DiffusionResult();
@@ -575,8 +574,53 @@ Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSou
   const int maxIt = options.maxIterations > 0 ? options.maxIterations
                                               : 20 * (lat.nx + lat.ny + lat.nz);
   std::vector<double> x;
-  status = SolveConjugateGradient(pool, A, cellSource, options, maxIt, progress, x,
-                                  result.iterations, result.residual);
+  bool solved = false;
+  if (device)
+  {
+    // the device's hierarchy: the host's coarsening, down to kDeviceDiffusionCoarsest cells
+    DiffusionSystem system;
+    system.grid = &A;
+    system.rhs = &cellSource;
+    system.tolerance = options.tolerance;
+    system.maxIterations = maxIt;
+    const Operator* cur = &A;
+    while (cur->Cells() > kDeviceDiffusionCoarsest && std::max(cur->nx, std::max(cur->ny, cur->nz)) > 1)
+    {
+      system.coarse.push_back(Coarsen(pool, *cur));
+      cur = &system.coarse.back();
+    }
+    // the dense inverse of the last level from its Cholesky factor, one column per unit vector
+    const int m = static_cast<int>(cur->Cells());
+    std::vector<double> L = DenseMatrix(*cur);
+    CholeskyInPlace(L, m);
+    system.coarsestInverse.assign(static_cast<std::size_t>(m) * m, 0.0);
+    std::vector<double> e(m, 0.0), col(m, 0.0);
+    for (int c = 0; c < m; ++c)
+    {
+      e[c] = 1.0;
+      CholeskySolve(L, m, col, e);
+      e[c] = 0.0;
+      for (int r = 0; r < m; ++r)
+        system.coarsestInverse[static_cast<std::size_t>(r) * m + c] = col[r];
+    }
+    status = device->SolveDiffusionSystem(system, x, result.iterations, result.residual);
+    if (status || status.code == ErrorCode::NotConverged)
+    {
+      solved = true;
+      result.solvedOn = device->Description();
+    }
+    else
+      result.deviceNote = status.message;
+  }
+  if (!solved)
+  {
+    status = SolveConjugateGradient(pool, A, cellSource, options, maxIt, progress, x,
+                                    result.iterations, result.residual);
+    result.solvedOn = "host";
+  }
+  if (status && x.size() != n)
+    status = Status::Error(ErrorCode::BackendError, "the diffusion solve returned " + std::to_string(x.size()) +
+      " values for " + std::to_string(n) + " cells");
   result.converged = status.Ok();
   if (!status)
     return status;

@@ -73,6 +73,10 @@ public:
     return this->Inner->WriteLayer(storageLayer, values);
   }
   Status MeanRadiance(std::vector<float>& mean) override { return this->Inner->MeanRadiance(mean); }
+  Status AccumulateDecadeSums(std::size_t begin, std::size_t end, bool measure, DecadeSums& sums) override
+  {
+    return this->Inner->AccumulateDecadeSums(begin, end, measure, sums);
+  }
   SyntheticDevice* SyntheticSolver() override
   {
     SyntheticDevice* device = this->Inner->SyntheticSolver();

@@ -2,6 +2,8 @@
 
 #include "rte/PhaseTable.h"
 
+#include "cpu/ThreadPool.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -362,12 +364,16 @@ Status CopyMedium(const Medium& m, std::size_t first, std::size_t stored, Proble
   {
     problem.extinction.resize(stored);
     problem.albedo.resize(stored);
-    for (std::size_t p = 0; p < stored; ++p)
-    {
-      problem.extinction[p] =
-        static_cast<float>(static_cast<double>(m.extinction[first + p]) * problem.lengthScale);
-      problem.albedo[p] = m.albedo.empty() ? m.uniformAlbedo : m.albedo[first + p];
-    }
+    // on the host's threads (each point written by one thread: the same values for any count)
+    ThreadPool pool(ThreadPool::DefaultThreads(0));
+    pool.ParallelFor(stored, 16384, [&](std::size_t b0, std::size_t b1, int) {
+      for (std::size_t p = b0; p < b1; ++p)
+      {
+        problem.extinction[p] =
+          static_cast<float>(static_cast<double>(m.extinction[first + p]) * problem.lengthScale);
+        problem.albedo[p] = m.albedo.empty() ? m.uniformAlbedo : m.albedo[first + p];
+      }
+    });
     bool uniform = true;
     float g0 = (m.anisotropy.empty() || stored == 0) ? m.uniformAnisotropy : m.anisotropy[first];
     for (float g : m.anisotropy)

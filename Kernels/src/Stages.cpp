@@ -50,18 +50,14 @@ void ForEachStoredPoint(std::size_t n, const F& f)
 void MarchFieldLayers(const Problem& problem, int kBegin, int kEnd, std::vector<float>& out)
 {
   const std::size_t layer = problem.LayerPoints();
-  out.resize(2 * layer * static_cast<std::size_t>(kEnd - kBegin));
-  for (int k = kBegin; k < kEnd; ++k)
-  {
-    for (std::size_t q = 0; q < layer; ++q)
-    {
-      const std::size_t p = static_cast<std::size_t>(k) * layer + q;
-      const std::size_t o = static_cast<std::size_t>(k - kBegin) * layer + q;
-      const float g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
-      out[2 * o] = problem.extinction[p];
-      out[2 * o + 1] = rteEffectiveTransport(problem.extinction[p], problem.albedo[p], g);
-    }
-  }
+  const std::size_t first = static_cast<std::size_t>(kBegin) * layer;
+  out.resize(2 * layer * static_cast<std::size_t>(std::max(kEnd - kBegin, 0)));
+  ForEachStoredPoint(out.size() / 2, [&](std::size_t o) {
+    const std::size_t p = first + o;
+    const float g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
+    out[2 * o] = problem.extinction[p];
+    out[2 * o + 1] = rteEffectiveTransport(problem.extinction[p], problem.albedo[p], g);
+  });
 }
 
 // The cells whose collisions scatter into the media term: those of points with medium. (The
@@ -231,14 +227,7 @@ namespace
 void AccumulateDecadesSerial(const float* before, const float* after, std::size_t begin,
                              std::size_t end, DecadeSums& sums)
 {
-  // floor(log10 v) without a logarithm per point (this runs over the grid at every check): the
-  // binary exponent gives it to within one, a table of powers of ten settles it
-  static const std::array<double, DecadeSums::kBins + 1> powers = [] {
-    std::array<double, DecadeSums::kBins + 1> t{};
-    for (int b = 0; b <= DecadeSums::kBins; ++b)
-      t[b] = std::pow(10.0, b + DecadeSums::kLowestExponent);
-    return t;
-  }();
+  const double* powers = DecadePowers();
   for (std::size_t p = begin; p < end; ++p)
   {
     const double v = after[p];
@@ -246,19 +235,23 @@ void AccumulateDecadesSerial(const float* before, const float* after, std::size_
     {
       continue;
     }
-    int e = 0;
-    std::frexp(v, &e); // v in [2^(e-1), 2^e)
-    int bin = static_cast<int>(std::floor((e - 1) * 0.30102999566398120)) - DecadeSums::kLowestExponent;
-    bin = std::min(std::max(bin, 0), DecadeSums::kBins - 1);
-    if (bin + 1 < DecadeSums::kBins && v >= powers[bin + 1])
-      ++bin;
-    else if (bin > 0 && v < powers[bin])
-      --bin;
+    const int bin = rteDecadeBin(v, powers);
     sums.change[bin] += std::fabs(v - static_cast<double>(before[p]));
     sums.magnitude[bin] += v;
   }
 }
 } // namespace
+
+const double* DecadePowers()
+{
+  static const std::array<double, DecadeSums::kBins + 1> powers = [] {
+    std::array<double, DecadeSums::kBins + 1> t{};
+    for (int b = 0; b <= DecadeSums::kBins; ++b)
+      t[b] = std::pow(10.0, b + DecadeSums::kLowestExponent);
+    return t;
+  }();
+  return powers.data();
+}
 
 void AccumulateDecades(const float* before, const float* after, std::size_t begin,
                        std::size_t end, DecadeSums& sums)
@@ -598,7 +591,9 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   result.diffusionSeconds = 0.0;
   if (StoresWholeGrid(problem))
   {
-    st = ApplyMediaGuess(problem, options, result, nullptr);
+    // (the CPU backend's device is the host: its solve is the host's)
+    st = ApplyMediaGuess(problem, options, result, nullptr,
+                         backend.Kind() == BackendKind::CPU ? nullptr : &backend);
     // the march left the guess empty (directTermOnly); no diffusion guess replaced it: zero
     if (st && result.mediaRadiance.points != problem.StoredPoints())
       result.mediaRadiance.Resize(problem.StoredPoints());
@@ -712,7 +707,8 @@ Status ApplyNearLightScattering(Backend& backend, const Problem& problem,
 namespace
 {
 Status ApplyMediaGuessUntimed(const Problem& problem, const InitialApproximationOptions& options,
-                              InitialApproximationResult& result, Communicator* communicator)
+                              InitialApproximationResult& result, Communicator* communicator,
+                              Backend* device)
 {
   // the solve serves the guess (unless the guess is off: start from zero) and the bootstrap
   const bool wantGuess = options.diffusionGuess && options.guess == MediaGuess::Diffusion;
@@ -739,7 +735,7 @@ Status ApplyMediaGuessUntimed(const Problem& problem, const InitialApproximation
   if (whole)
   {
     std::vector<double> source(result.scatteredPower.begin(), result.scatteredPower.end());
-    st = SolveDiffusion(problem, source, DiffusionOptions(), diffusion);
+    st = SolveDiffusion(problem, source, DiffusionOptions(), diffusion, ProgressFunction(), device);
     if (!st)
       return st;
   }
@@ -751,7 +747,7 @@ Status ApplyMediaGuessUntimed(const Problem& problem, const InitialApproximation
     if (!st)
       return st;
     DiffusionResult globalResult;
-    st = SolveDiffusion(global, source, DiffusionOptions(), globalResult);
+    st = SolveDiffusion(global, source, DiffusionOptions(), globalResult, ProgressFunction(), device);
     if (!st)
       return st;
     // this rank's stored layers (owned and ghosts)
@@ -769,6 +765,8 @@ Status ApplyMediaGuessUntimed(const Problem& problem, const InitialApproximation
           diffusion.current[3 * p + c] = globalResult.current[3 * g + c];
       }
   }
+  result.diffusionSolvedOn = diffusion.solvedOn;
+  result.diffusionDeviceNote = diffusion.deviceNote;
   RadianceField diffusionRadiance;
   DiffusionRadiance(problem, diffusion, diffusionRadiance);
   if (options.bootstrap)
@@ -794,10 +792,11 @@ Status ApplyMediaGuessUntimed(const Problem& problem, const InitialApproximation
 } // namespace
 
 Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions& options,
-                       InitialApproximationResult& result, Communicator* communicator)
+                       InitialApproximationResult& result, Communicator* communicator,
+                       Backend* device)
 {
   const Clock::time_point t0 = Clock::now();
-  const Status st = ApplyMediaGuessUntimed(problem, options, result, communicator);
+  const Status st = ApplyMediaGuessUntimed(problem, options, result, communicator, device);
   result.guessSeconds = Since(t0);
   return st;
 }
@@ -835,6 +834,7 @@ public:
     this->T0 = Clock::now();
     if (st)
       st = this->CreateSession();
+    this->Report.sessionSeconds = Since(this->T0);
     if (this->Distributed && !this->Comm->AllAgree(st.Ok()) && st)
     {
       return Status::Error(ErrorCode::CommunicationError,
@@ -861,7 +861,9 @@ public:
       if (!this->Exchange(st) || !st)
         return st;
     }
+    const Clock::time_point td = Clock::now();
     st = this->Session->Download(this->Radiance);
+    this->Report.downloadSeconds = Since(td);
     this->Report.seconds = Since(this->T0);
     return st;
   }
@@ -1370,7 +1372,9 @@ private:
       if (options.stoppingTest == StoppingTest::Decades)
       {
         // collective: every rank sees the same global residual, so all get here together
+        const Clock::time_point tdc = Clock::now();
         const Status sd = this->CheckDecades(it, report.history.back(), converged);
+        report.decadeSeconds += Since(tdc);
         if (!sd)
         {
           report.reason = StopReason::Failed;
@@ -1454,26 +1458,17 @@ private:
   {
     converged = false;
     IterationReport& report = this->Report;
-    if (!this->DecadeSnapshot.empty() && it - this->DecadeSnapshotIteration < this->DecadeGap)
+    if (this->HaveDecadeSnapshot && it - this->DecadeSnapshotIteration < this->DecadeGap)
     {
       return Status::Success(); // too soon after the snapshot: keep sweeping
     }
-    std::vector<float>& now = this->DecadeNow; // (kept: no new grid-sized buffer per check)
-    Status st = this->Session->MeanRadiance(now);
     const std::size_t layer = static_cast<std::size_t>(this->Lat.nx) * this->Lat.ny;
     const std::size_t begin = static_cast<std::size_t>(this->Lat.kBegin) * layer;
     const std::size_t end = static_cast<std::size_t>(this->Lat.kEnd) * layer;
-    if (st && now.size() < end)
-    {
-      st = Status::Error(ErrorCode::BackendError, "MeanRadiance returned " +
-        std::to_string(now.size()) + " values for " + std::to_string(end) + " stored points");
-    }
-    const bool measure = !this->DecadeSnapshot.empty();
+    const bool measure = this->HaveDecadeSnapshot;
     DecadeSums sums;
-    if (st && measure)
-    {
-      AccumulateDecades(this->DecadeSnapshot.data(), now.data(), begin, end, sums);
-    }
+    // the session's sums (on the device where the backend can), and its snapshot for the next
+    const Status st = this->Session->AccumulateDecadeSums(begin, end, measure, sums);
     // one reduction: the bins and the failure flag
     std::vector<double> buffer(2 * DecadeSums::kBins + 1, 0.0);
     std::copy(sums.change, sums.change + DecadeSums::kBins, buffer.begin());
@@ -1503,7 +1498,7 @@ private:
       converged = r <= this->O.tolerance;
       this->DecadeGap = std::max(this->O.residualInterval, 5);
     }
-    this->DecadeSnapshot.swap(now);
+    this->HaveDecadeSnapshot = true;
     this->DecadeSnapshotIteration = it;
     return Status::Success();
   }
@@ -1529,9 +1524,9 @@ private:
   std::vector<float> MeanBefore, MeanAfter, CorrectionStored, CorrectionGlobal;
   std::vector<double> MeanChange;
   double LastRho = -1.0; // the contraction rate seen at the previous residual
-  // StoppingTest Decades: the mean radiance at the last check, its iteration, and the sweeps
-  // to wait before the next measurement
-  std::vector<float> DecadeSnapshot, DecadeNow;
+  // StoppingTest Decades: whether the session holds the mean radiance of a check (its
+  // snapshot), that check's iteration, and the sweeps to wait before the next measurement
+  bool HaveDecadeSnapshot = false;
   int DecadeSnapshotIteration = 0;
   int DecadeGap = 1;
   // halo buffers

@@ -5,6 +5,7 @@
 #include "Check.h"
 
 #include "rte/Compare.h"
+#include "rte/Diffusion.h"
 #include "rte/Backend.h"
 #include "rte/Pipeline.h"
 #include "rte/Scenes.h"
@@ -225,6 +226,75 @@ int main(int argc, char** argv)
                equal ? 1 : 0);
     RTE_CHECK(equal, "MeanRadiance on the device differs from the default (%s / %s / %s)",
               ist.message.c_str(), a.message.c_str(), b.message.c_str());
+
+    // The per-decade sums (the session's, on the device where the backend has them) against
+    // the host's sums of the means read back by the default MeanRadiance: a snapshot, 3 sweeps, a
+    // measurement; the bins the test reads and the per-decade residual within 1e-10
+    const std::size_t n = problem.StoredPoints();
+    rte::DecadeSums dev, ref, none;
+    std::vector<float> meanBefore, meanAfter;
+    rte::Status c = ist;
+    if (c)
+      c = session->AccumulateDecadeSums(0, n, false, none);
+    if (c)
+      c = session->rte::IterationSession::MeanRadiance(meanBefore);
+    if (c)
+      c = session->Iterate(3, nullptr);
+    if (c)
+      c = session->AccumulateDecadeSums(0, n, true, dev);
+    if (c)
+      c = session->rte::IterationSession::MeanRadiance(meanAfter);
+    if (c && meanBefore.size() == n && meanAfter.size() == n)
+      rte::AccumulateDecades(meanBefore.data(), meanAfter.data(), 0, n, ref);
+    RTE_CHECK(c.Ok(), "the per-decade sums failed: %s", c.message.c_str());
+    int top = rte::DecadeSums::kBins - 1;
+    while (top >= 0 && !(ref.magnitude[top] > 0.0))
+      --top;
+    // the same per-point values in double, added in another order: ~1e-13 apart
+    auto rel = [](double a, double b) { return std::fabs(a - b) / std::max(std::fabs(b), 1e-300); };
+    double worst = 0.0;
+    for (int bin = top; bin >= 0 && bin > top - rte::kStoppingDecades; --bin)
+      worst = std::max(worst, std::max(rel(dev.change[bin], ref.change[bin]), rel(dev.magnitude[bin], ref.magnitude[bin])));
+    const double rDev = rte::DecadeResidual(dev, rte::kStoppingDecades, 3);
+    const double rRef = rte::DecadeResidual(ref, rte::kStoppingDecades, 3);
+    const double rErr = std::fabs(rDev - rRef) / std::max(rRef, 1e-300);
+    RTE_REPORT("per-decade sums of the session vs the default: top bin 1e%d, largest relative difference "
+               "over its %d bins %.2e, residual %.6e vs %.6e (tolerance 1e-10)", top + rte::DecadeSums::kLowestExponent,
+               rte::kStoppingDecades, worst, rDev, rRef);
+    RTE_CHECK(top >= 0 && rRef > 0.0, "the cloud has no media radiance to bin");
+    RTE_CHECK(worst <= 1e-10 && rErr <= 1e-10, "the session's per-decade sums differ from the default: %.3e, "
+              "residual %.3e", worst, rErr);
+  }
+
+  // The diffusion solve on the backend's device (Backend::SolveDiffusionSystem; the host's
+  // elsewhere) against the host's: the same system, the fluence within 1e-5 (relative L2; both
+  // solves stop at a relative residual of 1e-7, in another order of sums)
+  {
+    rte::Problem problem;
+    RTE_CHECK(rte::MakeProblem(cloud, rte::Slab(), problem).Ok(), "MakeProblem");
+    rte::InitialApproximationResult init;
+    rte::Status ist = rte::RunInitialApproximation(*cpu, problem, rte::BuildMarchField(problem),
+                                                   rte::InitialApproximationOptions(), init);
+    std::vector<double> source(init.scatteredPower.begin(), init.scatteredPower.end());
+    rte::DiffusionResult host, device;
+    if (ist)
+      ist = rte::SolveDiffusion(problem, source, rte::DiffusionOptions(), host);
+    rte::Status dst = ist;
+    if (ist)
+      dst = rte::SolveDiffusion(problem, source, rte::DiffusionOptions(), device, rte::ProgressFunction(), other.get());
+    const double err = dst ? RelativeL2(device.fluence, host.fluence) : 1.0;
+    RTE_REPORT("diffusion solve on %s: %d CG iterations (host %d), relative residual %.2e, fluence vs the host's "
+               "%.2e (tolerance 1e-5)%s%s", device.solvedOn.c_str(), device.iterations, host.iterations,
+               device.residual, err, device.deviceNote.empty() ? "" : "; ", device.deviceNote.c_str());
+    RTE_CHECK(ist.Ok() && dst.Ok(), "the diffusion solves failed: %s / %s", ist.message.c_str(), dst.message.c_str());
+    RTE_CHECK(err <= 1e-5, "the diffusion solve on %s differs from the host's by %.3e", device.solvedOn.c_str(), err);
+    if (other->Kind() == rte::BackendKind::CUDA)
+      RTE_CHECK(device.solvedOn == other->Description(), "CUDA has a device-side diffusion solve, but it ran on %s (%s)",
+                device.solvedOn.c_str(), device.deviceNote.c_str());
+    else
+      RTE_CHECK(device.solvedOn == "host" && !device.deviceNote.empty(),
+                "without a device-side solve the host solves it and the note says why (%s, %s)",
+                device.solvedOn.c_str(), device.deviceNote.c_str());
   }
 
   // memory check: refused with both numbers

@@ -4,6 +4,7 @@
 // rte/Physics.h; it owns no physics of its own. The stages (rte/Stages.h) drive a backend.
 #pragma once
 
+#include "rte/DecadeBins.h"
 #include "rte/Problem.h"
 #include "rte/Status.h"
 
@@ -16,6 +17,7 @@
 namespace rte
 {
 class SyntheticDevice; // rte/Acceleration.h
+struct DiffusionSystem; // rte/Diffusion.h
 
 enum class BackendKind
 {
@@ -105,6 +107,8 @@ struct InitialApproximationResult
   std::string guessNote;            // why the diffusion solve was not used, when it was asked for
   int diffusionIterations = 0;      // conjugate-gradient iterations of the diffusion solve
   double diffusionSeconds = 0.0;
+  std::string diffusionSolvedOn;    // "host", or the backend whose device ran its iterations
+  std::string diffusionDeviceNote;  // why the backend's device did not (empty when it did)
   // Where RunInitialApproximation's time went (wall seconds): the backend's march of the direct
   // term (optical depths and direct fluence, downloads included), the collided source on the
   // host (the lights' first collisions, near-light scattering with its virtual lights' marches,
@@ -133,6 +137,18 @@ struct ResidualNorms
   double magnitude = 0.0;
 };
 
+// Sums per power-of-ten bin of the per-point mean radiance (bin floor(log10 value), values
+// 1e-45 .. 1e38; rteDecadeBin, rte/DecadeBins.h): the change between two snapshots and the size,
+// over owned points, for the per-decade stopping test (rte/Stages.h, StoppingTest::Decades).
+// Summed over ranks as plain numbers, so the decades need no maximum reduction.
+struct DecadeSums
+{
+  static constexpr int kBins = RTE_DECADE_BINS;
+  static constexpr int kLowestExponent = RTE_DECADE_LOWEST_EXPONENT;
+  double change[kBins] = {};
+  double magnitude[kBins] = {};
+};
+
 // State of an FCC iteration living on a backend (two radiance buffers, the source, the medium).
 class IterationSession
 {
@@ -149,6 +165,15 @@ public:
   // moment the synthetic acceleration works on, rte/Acceleration.h). The default reads every
   // layer through ReadLayer; a backend may do it in place.
   virtual Status MeanRadiance(std::vector<float>& mean);
+  // The per-decade stopping test's sums over the stored points [begin, end) (the owned layers):
+  // |mean now - mean at the previous call| and |mean now| per decade bin of the mean radiance
+  // (when `measure`; else only the snapshot is taken), then the mean now becomes the snapshot.
+  // The default reads MeanRadiance back and sums on the host's threads (AccumulateDecades) and
+  // fills every bin; a backend may sum on its device and fill only the bins of the
+  // RTE_STOPPING_DECADES (kStoppingDecades) decades from its highest non-empty one down: all the test reads, also
+  // after the sums of several ranks are added (each rank's highest bin is at most the global one).
+  virtual Status AccumulateDecadeSums(std::size_t begin, std::size_t end, bool measure,
+                                      DecadeSums& sums);
   // Add correction[p] to every direction of the current radiance at each stored point (ghost
   // layers included), as rte::CorrectedRadiance says (Acceleration.h; nonNegative: cut at 0).
   // The default goes through
@@ -157,6 +182,9 @@ public:
   // A device-side solve of the synthetic correction next to the radiance (rte/Acceleration.h),
   // or null: the correction then goes through MeanRadiance / AddIsotropic and the host.
   virtual SyntheticDevice* SyntheticSolver() { return nullptr; }
+
+private:
+  std::vector<float> DecadeSnapshot, DecadeNow; // the default AccumulateDecadeSums's means
 };
 
 struct RenderInputs
@@ -203,6 +231,14 @@ public:
   virtual Status Render(const Problem& problem, const RenderInputs& inputs,
                         const RteCamera& camera, RenderImage& image,
                         const ProgressFunction& progress) = 0;
+
+  // The diffusion solve's linear system on the device (rte/Diffusion.h, DiffusionSystem): the
+  // solution in `x` (one value per cell of the grid level), the iterations and the relative
+  // residual reached. ErrorCode::NotConverged when the tolerance is not reached within
+  // maxIterations. The default, for backends without one, returns ErrorCode::BackendUnavailable
+  // and the host solves it.
+  virtual Status SolveDiffusionSystem(const DiffusionSystem& system, std::vector<double>& x,
+                                      int& iterations, double& relativeResidual);
 };
 
 // The backends compiled into this build, in Auto's order of preference.

@@ -27,13 +27,60 @@
 #pragma once
 
 #include "rte/Backend.h"
+#include "rte/DiffusionKernels.h"
 #include "rte/Problem.h"
 #include "rte/Status.h"
 
+#include <cstddef>
+#include <string>
 #include <vector>
 
 namespace rte
 {
+
+// One level of the diffusion system: the 7-point operator on an nx x ny x nz grid of cells
+// (rte/DiffusionKernels.h): G[a][p] the conductance of the face between p and p + e_a (0 on the
+// last layer along a), diag[p] everything on phi_p.
+struct DiffusionLevel
+{
+  int nx = 0, ny = 0, nz = 0;
+  std::vector<float> G[3];
+  std::vector<double> diag;
+
+  std::size_t Cells() const
+  {
+    return static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny) * static_cast<std::size_t>(nz);
+  }
+  RteDiffDims Dims() const { return RteDiffDims{ nx, ny, nz }; }
+  // (A x)[p] of the cell p = (i, j, k)
+  double Row(int i, int j, int k, std::size_t p, const double* x) const
+  {
+    return rteDiffRow(this->Dims(), i, j, k, static_cast<RteIndex>(p), this->diag.data(),
+                      this->G[0].data(), this->G[1].data(), this->G[2].data(), x);
+  }
+};
+
+// The linear system of a diffusion solve as a device solves it (Backend::SolveDiffusionSystem):
+// A x = rhs by conjugate gradients to the relative residual `tolerance`, preconditioned by one
+// multigrid V-cycle (the host's: 2 x 2 x 2 agglomeration, damped Jacobi with `omega`, one sweep
+// from zero and one more before each coarse correction, two after) over `grid` and `coarse`,
+// the last level solved by its dense inverse.
+struct DiffusionSystem
+{
+  const DiffusionLevel* grid = nullptr;  // level 0
+  std::vector<DiffusionLevel> coarse;    // levels 1, 2, ...
+  std::vector<double> coarsestInverse;   // the last level's, dense, row-major
+  const std::vector<double>* rhs = nullptr;
+  double tolerance = 1e-7;
+  int maxIterations = 0;
+  double omega = 0.8;
+
+  std::size_t Levels() const { return this->coarse.size() + 1; }
+  const DiffusionLevel& Level(std::size_t l) const { return l == 0 ? *this->grid : this->coarse[l - 1]; }
+};
+// A device's multigrid ends at this many cells or fewer (a dense inverse; the host's Cholesky
+// factor stops at 512)
+constexpr std::size_t kDeviceDiffusionCoarsest = 64;
 
 struct DiffusionOptions
 {
@@ -55,15 +102,21 @@ struct DiffusionResult
   double residual = 0.0;        // relative residual reached
   bool converged = false;
   double seconds = 0.0;
+  std::string solvedOn;         // "host", or the backend's description where its device solved it
+  std::string deviceNote;       // why the device asked for did not solve it (empty otherwise)
 };
 
 // Solve the diffusion equation with the per-cell source `cellSource` (power per stored point,
 // solver units: the scattered part of the collisions, albedo x CollidedPowerAllLights). The
 // problem must store the whole grid (one rank). Fails with a message naming the iteration count
-// and the residual reached when CG does not reach the tolerance.
+// and the residual reached when CG does not reach the tolerance. With `device`, the conjugate
+// gradients run on that backend's device where it has them (Backend::SolveDiffusionSystem; the
+// operator is assembled on the host either way); where it has not, or its solve fails other than
+// by not converging, on the host (result.solvedOn and deviceNote say which and why).
 Status SolveDiffusion(const Problem& problem, const std::vector<double>& cellSource,
                       const DiffusionOptions& options, DiffusionResult& result,
-                      const ProgressFunction& progress = ProgressFunction());
+                      const ProgressFunction& progress = ProgressFunction(),
+                      Backend* device = nullptr);
 
 // The P1 radiance of a diffusion solution on the 12 lattice directions. Where the current is
 // larger than a non-negative radiance can carry (|3 omega_d . E| > phi for some d: next to the

@@ -68,8 +68,11 @@ Status ApplyNearLightScattering(Backend& backend, const Problem& problem,
 // with the ranks' communicator: the medium and the source are gathered on every rank (8 bytes
 // per grid point and field) and the solve is repeated there, so every rank gets the same
 // solution. Without a communicator a slab keeps the analytic guess and guessNote says why.
+// With `device`, the solve's conjugate gradients run on that backend's device where it has them
+// (rte/Diffusion.h, SolveDiffusion); RunInitialApproximation passes its backend.
 Status ApplyMediaGuess(const Problem& problem, const InitialApproximationOptions& options,
-                       InitialApproximationResult& result, Communicator* communicator = nullptr);
+                       InitialApproximationResult& result, Communicator* communicator = nullptr,
+                       Backend* device = nullptr);
 
 // The direct light's collisions per stored point (rte/Collided.h), summed over the lights.
 std::vector<double> CollidedPowerAllLights(const Problem& problem,
@@ -100,22 +103,14 @@ enum class StoppingTest
   Decades = 1
 };
 const char* StoppingTestName(StoppingTest test);
-constexpr int kStoppingDecades = 6;
+constexpr int kStoppingDecades = RTE_STOPPING_DECADES;
 
-// Sums per power-of-ten bin of the per-point mean radiance (bin floor(log10 value), values
-// 1e-45 .. 1e38): the change between two snapshots and the size, over owned points. Summed
-// over ranks as plain numbers, so the decades need no maximum reduction.
-struct DecadeSums
-{
-  static constexpr int kBins = 84;
-  static constexpr int kLowestExponent = -45;
-  double change[kBins] = {};
-  double magnitude[kBins] = {};
-};
-// Add |after - before| and |after| of points [begin, end) to their bins (points with after <= 0
-// or not finite are skipped).
+// (DecadeSums: rte/Backend.h.) Add |after - before| and |after| of points [begin, end) to their
+// bins (points with after <= 0 or not finite are skipped; rteDecadeBin, rte/DecadeBins.h).
 void AccumulateDecades(const float* before, const float* after, std::size_t begin,
                        std::size_t end, DecadeSums& sums);
+// The table rteDecadeBin compares against: 10^(b + DecadeSums::kLowestExponent), b = 0 .. kBins.
+const double* DecadePowers();
 // The largest change / magnitude / sweeps over the `decades` bins from the highest non-empty
 // one down (empty bins skipped); 0 when every bin is empty.
 double DecadeResidual(const DecadeSums& sums, int decades, int sweeps);
@@ -186,6 +181,12 @@ struct IterationReport
   StoppingTest stoppingTest = StoppingTest::Global; // the test that was applied
   double decadeResidual = -1.0;       // the last per-decade residual measured (-1: none)
   int decadeChecks = 0;               // how many times it was measured
+  // Where `seconds` went besides the sweeps (wall seconds, all inside it): the backend's session
+  // (its buffers and the upload of the medium, the source and the starting radiance), the
+  // per-decade checks (the mean radiance read back and binned), and the download of the result.
+  double sessionSeconds = 0.0;
+  double decadeSeconds = 0.0;
+  double downloadSeconds = 0.0;
 };
 
 // Iterate starting from `radiance` (the guess, stored points); on return `radiance` holds the

@@ -274,20 +274,23 @@ public:
       this->Alpha[c].resize(this->Points);
       this->Weight[c].resize(this->WeightPerPoint ? this->Points : static_cast<std::size_t>(lat.nx));
     }
-    for (std::size_t p = 0; p < this->Points; ++p)
-    {
-      float a[3], w[3];
-      rtePlaneOpacities(this->Extinction[p], stepLength, a);
-      rteInScatterWeights(this->Params.inScatterRule, a, w);
-      for (int c = 0; c < 3; ++c)
+    // each point written by one thread: the same values for any thread count
+    this->Pool.ParallelFor(this->Points, 4096, [&](std::size_t begin, std::size_t end, int) {
+      for (std::size_t p = begin; p < end; ++p)
       {
-        this->Alpha[c][p] = a[c];
-        if (this->WeightPerPoint || p < this->Weight[c].size())
+        float a[3], w[3];
+        rtePlaneOpacities(this->Extinction[p], stepLength, a);
+        rteInScatterWeights(this->Params.inScatterRule, a, w);
+        for (int c = 0; c < 3; ++c)
         {
-          this->Weight[c][p] = w[c];
+          this->Alpha[c][p] = a[c];
+          if (this->WeightPerPoint || p < this->Weight[c].size())
+          {
+            this->Weight[c][p] = w[c];
+          }
         }
       }
-    }
+    });
     for (int d = 0; d < RTE_NUM_DIRS; ++d)
     {
       int ox, oy, oz;
@@ -531,13 +534,20 @@ private:
         return stride;
     }
   }
-  void Pack(const std::vector<float>& field, float* to) const
+  // the 12 directions of `field` into their blocks of `to`, in chunks on the threads
+  void Pack(const std::vector<float>& field, float* to)
   {
-    for (int d = 0; d < RTE_NUM_DIRS; ++d)
-    {
-      std::copy(field.begin() + d * this->Points, field.begin() + (d + 1) * this->Points,
-                to + d * this->Stride);
-    }
+    constexpr std::size_t kChunk = 65536;
+    const std::size_t chunks = (this->Points + kChunk - 1) / kChunk;
+    this->Pool.ParallelFor(RTE_NUM_DIRS * chunks, 1, [&](std::size_t begin, std::size_t end, int) {
+      for (std::size_t c = begin; c < end; ++c)
+      {
+        const std::size_t d = c / chunks, p0 = (c % chunks) * kChunk;
+        const std::size_t p1 = std::min(this->Points, p0 + kChunk);
+        std::copy(field.begin() + d * this->Points + p0, field.begin() + d * this->Points + p1,
+                  to + d * this->Stride + p0);
+      }
+    });
   }
   // The radiance, two buffers of 12 directions between guards of kGuard floats: the
   // x-upstream value of a row's end point is loaded (then replaced by 0) from just outside a

@@ -5,7 +5,11 @@
 // Device choice: device 0, or RTE_CUDA_DEVICE=N.
 #include "rte/Acceleration.h"
 #include "rte/Backend.h"
+#include "rte/DecadeBins.h"
+#include "rte/Diffusion.h"
+#include "rte/DiffusionKernels.h"
 #include "rte/Physics.h"
+#include "rte/Stages.h"
 #include "rte/SyntheticKernels.h"
 
 #include "../BackendCommon.h"
@@ -13,6 +17,8 @@
 #include <cuda_runtime.h>
 
 #include <algorithm>
+#include <cmath>
+#include <sstream>
 #include <cstdlib>
 #include <memory>
 #include <string>
@@ -155,6 +161,247 @@ __global__ void __launch_bounds__(kReduceThreads) ReduceResidualKernel(const dou
     out[0] = change[0];
     out[1] = magnitude[0];
   }
+}
+
+// ---------------------------------------------------------------- the per-decade sums
+// (IterationSession::AccumulateDecadeSums) over the mean radiance of points [begin, end):
+// the largest value (its bin is the top one: max is exact in any order), then |now - before| and
+// |now| of the RTE_STOPPING_DECADES bins from the top down, per thread in registers over a fixed
+// grid stride, per block in a fixed tree, over the blocks by one block in a fixed order: the same
+// bits from run to run. Only those bins come back (13 doubles instead of the mean field).
+constexpr int kDecadeThreads = 256;
+constexpr int kDecadeValues = 2 * RTE_STOPPING_DECADES;
+constexpr long long kDecadeMaxBlocks = 1024;
+__global__ void __launch_bounds__(kDecadeThreads) DecadeMaxKernel(long long begin, long long end,
+                                                                  const float* now, float* blockMax)
+{
+  __shared__ float m[kDecadeThreads];
+  float v = 0.0f;
+  for (long long p = begin + blockIdx.x * static_cast<long long>(kDecadeThreads) + threadIdx.x; p < end;
+       p += static_cast<long long>(gridDim.x) * kDecadeThreads)
+  {
+    const float x = now[p];
+    if (x > 0.0f && isfinite(x))
+      v = fmaxf(v, x);
+  }
+  m[threadIdx.x] = v;
+  __syncthreads();
+  for (int s = kDecadeThreads / 2; s > 0; s >>= 1)
+  {
+    if (static_cast<int>(threadIdx.x) < s)
+      m[threadIdx.x] = fmaxf(m[threadIdx.x], m[threadIdx.x + s]);
+    __syncthreads();
+  }
+  if (threadIdx.x == 0)
+    blockMax[blockIdx.x] = m[0];
+}
+
+// the top bin (-1: no positive value) from the blocks' maxima
+__global__ void __launch_bounds__(kDecadeThreads) DecadeTopKernel(const float* blockMax, long long blocks,
+                                                                  const double* powers, int* top)
+{
+  __shared__ float m[kDecadeThreads];
+  float v = 0.0f;
+  for (long long b = threadIdx.x; b < blocks; b += kDecadeThreads)
+    v = fmaxf(v, blockMax[b]);
+  m[threadIdx.x] = v;
+  __syncthreads();
+  for (int s = kDecadeThreads / 2; s > 0; s >>= 1)
+  {
+    if (static_cast<int>(threadIdx.x) < s)
+      m[threadIdx.x] = fmaxf(m[threadIdx.x], m[threadIdx.x + s]);
+    __syncthreads();
+  }
+  if (threadIdx.x == 0)
+    *top = m[0] > 0.0f ? rteDecadeBin(static_cast<double>(m[0]), powers) : -1;
+}
+
+__global__ void __launch_bounds__(kDecadeThreads) DecadeSumKernel(long long begin, long long end,
+                                                                  const float* before, const float* now,
+                                                                  const double* powers, const int* top,
+                                                                  double* partials)
+{
+  __shared__ double sums[kDecadeValues][kDecadeThreads];
+  double change[RTE_STOPPING_DECADES], magnitude[RTE_STOPPING_DECADES];
+#pragma unroll
+  for (int q = 0; q < RTE_STOPPING_DECADES; ++q)
+    change[q] = magnitude[q] = 0.0;
+  const int t = *top;
+  for (long long p = begin + blockIdx.x * static_cast<long long>(kDecadeThreads) + threadIdx.x;
+       t >= 0 && p < end; p += static_cast<long long>(gridDim.x) * kDecadeThreads)
+  {
+    const double v = now[p];
+    if (!(v > 0.0) || !isfinite(v))
+      continue;
+    const int w = t - rteDecadeBin(v, powers); // 0: the top bin
+#pragma unroll
+    for (int q = 0; q < RTE_STOPPING_DECADES; ++q)
+      if (q == w)
+      {
+        change[q] += fabs(v - static_cast<double>(before[p]));
+        magnitude[q] += v;
+      }
+  }
+#pragma unroll
+  for (int q = 0; q < RTE_STOPPING_DECADES; ++q)
+  {
+    sums[q][threadIdx.x] = change[q];
+    sums[RTE_STOPPING_DECADES + q][threadIdx.x] = magnitude[q];
+  }
+  __syncthreads();
+  for (int s = kDecadeThreads / 2; s > 0; s >>= 1)
+  {
+    if (static_cast<int>(threadIdx.x) < s)
+      for (int q = 0; q < kDecadeValues; ++q)
+        sums[q][threadIdx.x] += sums[q][threadIdx.x + s];
+    __syncthreads();
+  }
+  if (static_cast<int>(threadIdx.x) < kDecadeValues)
+    partials[blockIdx.x * static_cast<long long>(kDecadeValues) + threadIdx.x] = sums[threadIdx.x][0];
+}
+
+// the blocks' partial sums added in block order (one thread per value), and the top bin
+__global__ void DecadeFinalKernel(const double* partials, long long blocks, const int* top, double* out)
+{
+  const int q = threadIdx.x;
+  if (q < kDecadeValues)
+  {
+    double s = 0.0;
+    for (long long b = 0; b < blocks; ++b)
+      s += partials[b * kDecadeValues + q];
+    out[q] = s;
+  }
+  if (q == 0)
+    out[kDecadeValues] = static_cast<double>(*top);
+}
+
+// ---------------------------------------------------------------- the diffusion solve
+// (Backend::SolveDiffusionSystem, rte/Diffusion.h): one thread per cell around the bodies of
+// rte/DiffusionKernels.h; the dot products per thread over a fixed grid stride, per block in a
+// fixed tree and over the blocks in a fixed order (the same bits from run to run).
+constexpr int kDiffThreads = 256;
+constexpr long long kDiffMaxBlocks = 1024;
+__device__ inline long long DiffIndex() { return blockIdx.x * static_cast<long long>(blockDim.x) + threadIdx.x; }
+__device__ inline void DiffCell(RteDiffDims d, long long p, int& i, int& j, int& k)
+{
+  i = static_cast<int>(p % d.nx);
+  j = static_cast<int>((p / d.nx) % d.ny);
+  k = static_cast<int>(p / (static_cast<long long>(d.nx) * d.ny));
+}
+__global__ void DiffJacobiZeroKernel(long long n, double omega, const double* b, const double* diag, double* x)
+{
+  const long long p = DiffIndex();
+  if (p < n)
+    x[p] = rteDiffJacobiFromZero(omega, b[p], diag[p]);
+}
+__global__ void DiffJacobiKernel(RteDiffDims d, long long n, double omega, const double* diag, const float* G0,
+                                 const float* G1, const float* G2, const double* x, const double* b, double* out)
+{
+  const long long p = DiffIndex();
+  if (p >= n)
+    return;
+  int i, j, k;
+  DiffCell(d, p, i, j, k);
+  out[p] = rteDiffJacobiAt(d, i, j, k, p, omega, diag, G0, G1, G2, x, b);
+}
+__global__ void DiffApplyKernel(RteDiffDims d, long long n, const double* diag, const float* G0, const float* G1,
+                                const float* G2, const double* x, double* y)
+{
+  const long long p = DiffIndex();
+  if (p >= n)
+    return;
+  int i, j, k;
+  DiffCell(d, p, i, j, k);
+  y[p] = rteDiffRow(d, i, j, k, p, diag, G0, G1, G2, x);
+}
+__global__ void DiffRestrictKernel(RteDiffDims c, long long nc, RteDiffDims f, const double* diag, const float* G0,
+                                   const float* G1, const float* G2, const double* x, const double* b, double* bc)
+{
+  const long long C = DiffIndex();
+  if (C >= nc)
+    return;
+  int ci, cj, ck;
+  DiffCell(c, C, ci, cj, ck);
+  bc[C] = rteDiffRestrictAt(f, ci, cj, ck, diag, G0, G1, G2, x, b);
+}
+__global__ void DiffProlongKernel(RteDiffDims f, long long n, RteDiffDims c, const double* xc, double* xf)
+{
+  const long long p = DiffIndex();
+  if (p >= n)
+    return;
+  int i, j, k;
+  DiffCell(f, p, i, j, k);
+  xf[p] += xc[rteDiffParent(c, i, j, k)];
+}
+__global__ void DiffCoarsestKernel(long long m, const double* inverse, const double* b, double* x)
+{
+  const long long r = DiffIndex();
+  if (r >= m)
+    return;
+  double v = 0.0;
+  for (long long c = 0; c < m; ++c)
+    v += inverse[r * m + c] * b[c];
+  x[r] = v;
+}
+// the block's sum of per-thread values into partials[blockIdx.x]
+__device__ inline void DiffBlockSum(double v, double* partials)
+{
+  __shared__ double s[kDiffThreads];
+  s[threadIdx.x] = v;
+  __syncthreads();
+  for (int h = kDiffThreads / 2; h > 0; h >>= 1)
+  {
+    if (static_cast<int>(threadIdx.x) < h)
+      s[threadIdx.x] += s[threadIdx.x + h];
+    __syncthreads();
+  }
+  if (threadIdx.x == 0)
+    partials[blockIdx.x] = s[0];
+}
+__global__ void __launch_bounds__(kDiffThreads) DiffDotKernel(long long n, const double* a, const double* b,
+                                                              double* partials)
+{
+  double v = 0.0;
+  for (long long p = DiffIndex(); p < n; p += static_cast<long long>(gridDim.x) * kDiffThreads)
+    v += a[p] * b[p];
+  DiffBlockSum(v, partials);
+}
+// x += alpha d, r -= alpha Ad, and the blocks' sums of r^2
+__global__ void __launch_bounds__(kDiffThreads) DiffUpdateKernel(long long n, double alpha, const double* d,
+                                                                 const double* Ad, double* x, double* r,
+                                                                 double* partials)
+{
+  double v = 0.0;
+  for (long long p = DiffIndex(); p < n; p += static_cast<long long>(gridDim.x) * kDiffThreads)
+  {
+    x[p] += alpha * d[p];
+    r[p] -= alpha * Ad[p];
+    v += r[p] * r[p];
+  }
+  DiffBlockSum(v, partials);
+}
+__global__ void DiffXpayKernel(long long n, const double* z, double beta, double* d)
+{
+  const long long p = DiffIndex();
+  if (p < n)
+    d[p] = z[p] + beta * d[p];
+}
+__global__ void __launch_bounds__(kDiffThreads) DiffReduceKernel(const double* partials, long long blocks, double* out)
+{
+  double v = 0.0;
+  for (long long b = threadIdx.x; b < blocks; b += kDiffThreads)
+    v += partials[b];
+  __shared__ double s[kDiffThreads];
+  s[threadIdx.x] = v;
+  __syncthreads();
+  for (int h = kDiffThreads / 2; h > 0; h >>= 1)
+  {
+    if (static_cast<int>(threadIdx.x) < h)
+      s[threadIdx.x] += s[threadIdx.x + h];
+    __syncthreads();
+  }
+  if (threadIdx.x == 0)
+    *out = s[0];
 }
 
 __global__ void MediaViewKernel(long long count, RteParams prm, RteCamera cam, const float* radiance,
@@ -302,6 +549,7 @@ struct DeviceBuffer
     }
   }
   float* f() const { return static_cast<float*>(ptr); }
+  double* d() const { return static_cast<double*>(ptr); }
   int* i() const { return static_cast<int*>(ptr); }
 };
 
@@ -507,14 +755,21 @@ public:
   {
     if (this->HostResidual)
       cudaFreeHost(this->HostResidual);
+    if (this->HostDecade)
+      cudaFreeHost(this->HostDecade);
   }
 
   Status Setup(const Problem& problem, const RadianceField& source, const RadianceField& initial)
   {
     const std::size_t field = this->Points * RTE_NUM_DIRS * sizeof(float);
     Status st = Alloc(this->Cur, field, initial.data.data(), "the media radiance");
+    // the second buffer (its ghost layers are read after the first swap) copied on the device,
+    // not uploaded a second time
     if (st)
-      st = Alloc(this->Next, field, initial.data.data(), "the media radiance");
+      st = Alloc(this->Next, field, nullptr, "the media radiance");
+    if (st && field > 0)
+      RTE_CUDA_CHECK(cudaMemcpy(this->Next.ptr, this->Cur.ptr, field, cudaMemcpyDeviceToDevice),
+                     "the media radiance");
     if (st)
       st = Alloc(this->Source, field, source.data.data(), "the source");
     if (st)
@@ -630,6 +885,80 @@ public:
     return rte::Download(this->Mean, this->Points * 4, mean.data(), "the mean radiance");
   }
 
+  // The per-decade sums on the device (the kernels above): the mean radiance kept on the
+  // device as the next check's snapshot, 13 doubles read back per check
+  Status AccumulateDecadeSums(std::size_t begin, std::size_t end, bool measure, DecadeSums& sums) override
+  {
+    if (begin > end || end > this->Points)
+      return Status::Error(ErrorCode::InvalidState, "the per-decade sums of points [" + std::to_string(begin) +
+        ", " + std::to_string(end) + ") of " + std::to_string(this->Points));
+    const long long n = static_cast<long long>(this->Points);
+    const long long blocks = std::max<long long>(1, std::min<long long>(kDecadeMaxBlocks,
+      (static_cast<long long>(end - begin) + kDecadeThreads - 1) / kDecadeThreads));
+    Status st = Status::Success();
+    if (!this->DecadeNow.ptr)
+    {
+      st = Alloc(this->DecadeNow, this->Points * 4, nullptr, "the per-decade test's mean radiance");
+      if (st)
+        st = Alloc(this->DecadeBefore, this->Points * 4, nullptr, "the per-decade test's mean radiance");
+      if (st)
+        st = Alloc(this->DecadePowers, (DecadeSums::kBins + 1) * sizeof(double), rte::DecadePowers(),
+                   "the per-decade test's table");
+      if (st)
+        st = Alloc(this->DecadeScratch, kDecadeMaxBlocks * (kDecadeValues + 1) * sizeof(double) + 16 + 
+                   (kDecadeValues + 1) * sizeof(double), nullptr, "the per-decade sums");
+      if (st && cudaMallocHost(reinterpret_cast<void**>(&this->HostDecade), (kDecadeValues + 1) * sizeof(double)) != cudaSuccess)
+      {
+        (void)cudaGetLastError(); // pageable then
+        this->HostDecade = nullptr;
+      }
+      if (!st)
+      {
+        this->DecadeNow.Release(); // tried again at the next check
+        return st;
+      }
+    }
+    if (n > 0)
+    {
+      SynSnapshotKernel<<<static_cast<unsigned>((n + kBlock - 1) / kBlock), kBlock>>>(n, n, this->Cur.f(),
+                                                                                    this->DecadeNow.f());
+      st = LaunchCheck("the per-decade test's mean radiance");
+      if (!st)
+        return st;
+    }
+    if (measure)
+    {
+      // scratch: the blocks' partial sums, their maxima, the top bin, the result
+      double* partials = static_cast<double*>(this->DecadeScratch.ptr);
+      float* blockMax = reinterpret_cast<float*>(partials + kDecadeMaxBlocks * kDecadeValues);
+      int* top = reinterpret_cast<int*>(partials + kDecadeMaxBlocks * (kDecadeValues + 1));
+      double* result = partials + kDecadeMaxBlocks * (kDecadeValues + 1) + 2;
+      const double* powers = static_cast<const double*>(this->DecadePowers.ptr);
+      DecadeMaxKernel<<<static_cast<unsigned>(blocks), kDecadeThreads>>>(
+        static_cast<long long>(begin), static_cast<long long>(end), this->DecadeNow.f(), blockMax);
+      DecadeTopKernel<<<1, kDecadeThreads>>>(blockMax, blocks, powers, top);
+      DecadeSumKernel<<<static_cast<unsigned>(blocks), kDecadeThreads>>>(static_cast<long long>(begin),
+        static_cast<long long>(end), this->DecadeBefore.f(), this->DecadeNow.f(), powers, top, partials);
+      DecadeFinalKernel<<<1, 32>>>(partials, blocks, top, result);
+      st = LaunchCheck("the per-decade sums");
+      if (!st)
+        return st;
+      double pageable[kDecadeValues + 1];
+      double* host = this->HostDecade ? this->HostDecade : pageable;
+      RTE_CUDA_CHECK(cudaMemcpyAsync(host, result, (kDecadeValues + 1) * sizeof(double), cudaMemcpyDeviceToHost),
+                     "the per-decade sums");
+      RTE_CUDA_CHECK(cudaStreamSynchronize(0), "the per-decade sums");
+      const int t = static_cast<int>(host[kDecadeValues]);
+      for (int q = 0; t >= 0 && q < RTE_STOPPING_DECADES && t - q >= 0; ++q)
+      {
+        sums.change[t - q] += host[q];
+        sums.magnitude[t - q] += host[RTE_STOPPING_DECADES + q];
+      }
+    }
+    std::swap(this->DecadeNow.ptr, this->DecadeBefore.ptr); // now is the next check's snapshot
+    return Status::Success();
+  }
+
   Status ReadLayer(int storageLayer, std::vector<float>& values) override
   {
     values.resize(RTE_NUM_DIRS * this->Layer);
@@ -665,6 +994,10 @@ private:
   DeviceBuffer Cur, Next, Source, Extinction, Albedo, Anisotropy, Phase, Residual;
   DeviceBuffer Partials; // the sweep's block sums of the residual (2 doubles per block)
   DeviceBuffer Mean;     // MeanRadiance's values (allocated on its first call)
+  // AccumulateDecadeSums: the mean now and at the previous check, the bin table, the sums'
+  // scratch (allocated on its first call), and the result's pinned copy
+  DeviceBuffer DecadeNow, DecadeBefore, DecadePowers, DecadeScratch;
+  double* HostDecade = nullptr;
   std::unique_ptr<CudaSynthetic> Synthetic;
   double* HostResidual = nullptr; // pinned
   double PageableResidual[2] = { 0.0, 0.0 };
@@ -673,6 +1006,184 @@ private:
 // Device-to-device copy bandwidth (bytes read + written per second) of the current device:
 // best of several copies of a 2 GiB buffer, timed with events.
 double CudaCopyBandwidth();
+
+
+// The diffusion solve's conjugate gradients and V-cycle on the GPU (Backend::SolveDiffusionSystem):
+// the algorithm of the host's SolveConjugateGradient and Multigrid (Diffusion.cpp), step for step,
+// over the levels the host assembled; 3 doubles come back per iteration (the dot products).
+class CudaDiffusion
+{
+public:
+  Status Solve(const DiffusionSystem& sys, std::vector<double>& xOut, int& iterations, double& rel)
+  {
+    iterations = 0;
+    rel = 0.0;
+    const std::size_t levels = sys.Levels();
+    this->L.reset(new Level[levels]);
+    this->Count = levels;
+    Status st = Status::Success();
+    for (std::size_t l = 0; l < levels && st; ++l)
+    {
+      const DiffusionLevel& h = sys.Level(l);
+      Level& d = this->L[l];
+      d.dims = h.Dims();
+      d.n = static_cast<long long>(h.Cells());
+      const std::size_t n = h.Cells();
+      st = Alloc(d.diag, n * 8, h.diag.data(), "the diffusion operator");
+      for (int a = 0; a < 3 && st; ++a)
+        st = Alloc(d.G[a], n * 4, h.G[a].data(), "the diffusion operator");
+      if (st) st = Alloc(d.X, n * 8, nullptr, "the diffusion multigrid");
+      if (st) st = Alloc(d.S, n * 8, nullptr, "the diffusion multigrid");
+      if (st && l > 0) st = Alloc(d.B, n * 8, nullptr, "the diffusion multigrid");
+      d.x = static_cast<double*>(d.X.ptr);
+      d.s = static_cast<double*>(d.S.ptr);
+    }
+    const std::size_t n = sys.grid->Cells();
+    const long long nn = static_cast<long long>(n);
+    if (st) st = Alloc(this->Inverse, sys.coarsestInverse.size() * 8, sys.coarsestInverse.data(), "the diffusion multigrid");
+    if (st) st = Alloc(this->R, n * 8, sys.rhs->data(), "the diffusion solve");
+    if (st) st = Alloc(this->D, n * 8, nullptr, "the diffusion solve");
+    if (st) st = Alloc(this->AD, n * 8, nullptr, "the diffusion solve");
+    if (st) st = Alloc(this->XS, n * 8, nullptr, "the diffusion solve");
+    if (st) st = Alloc(this->Partials, kDiffMaxBlocks * 8 + 8, nullptr, "the diffusion solve");
+    if (!st)
+      return st;
+    double* r = static_cast<double*>(this->R.ptr);
+    double* dvec = static_cast<double*>(this->D.ptr);
+    double* ad = static_cast<double*>(this->AD.ptr);
+    double* x = static_cast<double*>(this->XS.ptr);
+    RTE_CUDA_CHECK(cudaMemset(x, 0, n * 8), "the diffusion solve");
+    double bb = 0.0;
+    if (!(st = this->Dot(nn, r, r, bb)))
+      return st;
+    const double bNorm = std::sqrt(bb);
+    if (!(bNorm > 0.0))
+      return this->Download(x, n, xOut);
+    if (!(st = this->Cycle(sys, 0, r)))
+      return st;
+    const double* z = this->L[0].x;
+    RTE_CUDA_CHECK(cudaMemcpy(dvec, z, n * 8, cudaMemcpyDeviceToDevice), "the diffusion solve");
+    double rz = 0.0;
+    if (!(st = this->Dot(nn, r, z, rz)))
+      return st;
+    rel = 1.0;
+    int it = 0;
+    const Level& g = this->L[0];
+    for (; it < sys.maxIterations; ++it)
+    {
+      DiffApplyKernel<<<Grid(nn), kDiffThreads>>>(g.dims, nn, g.diag.d(), g.G[0].f(), g.G[1].f(), g.G[2].f(), dvec, ad);
+      double dad = 0.0;
+      if (!(st = LaunchCheck("the diffusion operator")) || !(st = this->Dot(nn, dvec, ad, dad)))
+        return st;
+      const double alpha = rz / dad;
+      DiffUpdateKernel<<<DotBlocks(nn), kDiffThreads>>>(nn, alpha, dvec, ad, x, r, this->Part());
+      double rr = 0.0;
+      if (!(st = LaunchCheck("the diffusion update")) || !(st = this->Reduce(DotBlocks(nn), rr)))
+        return st;
+      rel = std::sqrt(rr) / bNorm;
+      if (rel <= sys.tolerance)
+      {
+        ++it;
+        break;
+      }
+      if (!(st = this->Cycle(sys, 0, r)))
+        return st;
+      z = this->L[0].x;
+      double rzNew = 0.0;
+      if (!(st = this->Dot(nn, r, z, rzNew)))
+        return st;
+      const double beta = rzNew / rz;
+      rz = rzNew;
+      DiffXpayKernel<<<Grid(nn), kDiffThreads>>>(nn, z, beta, dvec);
+      if (!(st = LaunchCheck("the diffusion update")))
+        return st;
+    }
+    iterations = it;
+    if (!(st = this->Download(x, n, xOut)))
+      return st;
+    if (rel > sys.tolerance)
+    {
+      std::ostringstream m;
+      m << "the diffusion solve did not converge: relative residual " << rel << " after " << it
+        << " conjugate-gradient iterations (tolerance " << sys.tolerance << ", on the GPU)";
+      return Status::Error(ErrorCode::NotConverged, m.str());
+    }
+    return Status::Success();
+  }
+
+private:
+  struct Level
+  {
+    RteDiffDims dims{ 0, 0, 0 };
+    long long n = 0;
+    DeviceBuffer diag, G[3], X, S, B;
+    double* x = nullptr; // the iterate (X or S: Jacobi swaps them)
+    double* s = nullptr;
+  };
+  static unsigned Grid(long long n) { return static_cast<unsigned>(std::max<long long>(1, (n + kDiffThreads - 1) / kDiffThreads)); }
+  static long long DotBlocks(long long n)
+  {
+    return std::max<long long>(1, std::min<long long>(kDiffMaxBlocks, (n + kDiffThreads - 1) / kDiffThreads));
+  }
+  double* Part() const { return static_cast<double*>(this->Partials.ptr); }
+
+  Status Reduce(long long blocks, double& out)
+  {
+    double* result = this->Part() + kDiffMaxBlocks;
+    DiffReduceKernel<<<1, kDiffThreads>>>(this->Part(), blocks, result);
+    Status st = LaunchCheck("the diffusion solve's sums");
+    if (!st)
+      return st;
+    RTE_CUDA_CHECK(cudaMemcpy(&out, result, 8, cudaMemcpyDeviceToHost), "the diffusion solve's sums");
+    return Status::Success();
+  }
+  Status Dot(long long n, const double* a, const double* b, double& out)
+  {
+    DiffDotKernel<<<static_cast<unsigned>(DotBlocks(n)), kDiffThreads>>>(n, a, b, this->Part());
+    const Status st = LaunchCheck("the diffusion solve's dot product");
+    return st ? this->Reduce(DotBlocks(n), out) : st;
+  }
+  Status Download(const double* x, std::size_t n, std::vector<double>& out)
+  {
+    out.resize(n);
+    RTE_CUDA_CHECK(cudaMemcpy(out.data(), x, n * 8, cudaMemcpyDeviceToHost), "the diffusion solution");
+    return Status::Success();
+  }
+  // one Jacobi sweep of level l: s = x + omega (rhs - A x) / diag, then x and s swap
+  void Sweep(Level& d, double omega, const double* rhs)
+  {
+    DiffJacobiKernel<<<Grid(d.n), kDiffThreads>>>(d.dims, d.n, omega, d.diag.d(), d.G[0].f(), d.G[1].f(),
+                                                  d.G[2].f(), d.x, rhs, d.s);
+    std::swap(d.x, d.s);
+  }
+  // the V-cycle from level l with right-hand side `rhs`: the result in L[l].x
+  Status Cycle(const DiffusionSystem& sys, std::size_t l, const double* rhs)
+  {
+    Level& d = this->L[l];
+    if (l + 1 == this->Count)
+    {
+      DiffCoarsestKernel<<<Grid(d.n), kDiffThreads>>>(d.n, static_cast<const double*>(this->Inverse.ptr), rhs, d.x);
+      return LaunchCheck("the diffusion multigrid's coarsest level");
+    }
+    const double omega = sys.omega;
+    DiffJacobiZeroKernel<<<Grid(d.n), kDiffThreads>>>(d.n, omega, rhs, d.diag.d(), d.x);
+    this->Sweep(d, omega, rhs);
+    Level& c = this->L[l + 1];
+    DiffRestrictKernel<<<Grid(c.n), kDiffThreads>>>(c.dims, c.n, d.dims, d.diag.d(), d.G[0].f(), d.G[1].f(),
+                                                    d.G[2].f(), d.x, rhs, static_cast<double*>(c.B.ptr));
+    Status st = LaunchCheck("the diffusion multigrid");
+    if (!st || !(st = this->Cycle(sys, l + 1, static_cast<const double*>(c.B.ptr))))
+      return st;
+    DiffProlongKernel<<<Grid(d.n), kDiffThreads>>>(d.dims, d.n, c.dims, c.x, d.x);
+    this->Sweep(d, omega, rhs);
+    this->Sweep(d, omega, rhs);
+    return LaunchCheck("the diffusion multigrid");
+  }
+
+  std::unique_ptr<Level[]> L; // (DeviceBuffer does not move)
+  std::size_t Count = 0;
+  DeviceBuffer Inverse, R, D, AD, XS, Partials;
+};
 
 // ---------------------------------------------------------------- the backend
 class CudaBackend : public Backend
@@ -821,6 +1332,22 @@ public:
       return st;
     session = std::move(it);
     return Status::Success();
+  }
+
+  Status SolveDiffusionSystem(const DiffusionSystem& system, std::vector<double>& x, int& iterations,
+                              double& relativeResidual) override
+  {
+    RTE_CUDA_CHECK(cudaSetDevice(this->Device), "cudaSetDevice");
+    if (!system.grid || !system.rhs || system.rhs->size() != system.grid->Cells())
+      return Status::Error(ErrorCode::InvalidState, "the diffusion system has no grid level or a right-hand side of the wrong size");
+    // 76 bytes per cell of the grid level (its operator 20, the multigrid's two vectors 16, the
+    // conjugate gradients' five 40), about 1/7 more with the coarse levels
+    const std::size_t need = system.grid->Cells() * 88 + system.coarsestInverse.size() * 8;
+    const Status mem = CheckMemory(*this, "the diffusion solve on the GPU", need);
+    if (!mem)
+      return mem;
+    CudaDiffusion solver;
+    return solver.Solve(system, x, iterations, relativeResidual);
   }
 
   Status Render(const Problem& problem, const RenderInputs& inputs, const RteCamera& camera,

@@ -286,6 +286,16 @@ public:
                            : Status::Error(ErrorCode::BackendError, "clEnqueueWriteBuffer: " + ClError(e));
   }
 
+  // `bytes` of `from` into `to` on the device (queued: the next blocking read or write waits).
+  Status CopyBuffer(const Buffer& from, const Buffer& to, std::size_t bytes, const char* what)
+  {
+    if (bytes == 0)
+      return Status::Success();
+    cl_int e = clEnqueueCopyBuffer(this->Queue, from.mem, to.mem, 0, 0, bytes, 0, nullptr, nullptr);
+    return e == CL_SUCCESS ? Status::Success()
+                           : Status::Error(ErrorCode::BackendError, std::string(what) + ": clEnqueueCopyBuffer: " + ClError(e));
+  }
+
   // Enqueue and wait for the queue to finish.
   Status Run1D(cl_kernel k, std::size_t count, const char* what)
   {
@@ -552,8 +562,12 @@ public:
   {
     const std::size_t field = this->Points * RTE_NUM_DIRS * sizeof(float);
     Status st = this->CL.Alloc(this->Cur, field, initial.data.data(), "the media radiance");
+    // the second buffer (its ghost layers are read after the first swap) copied on the device,
+    // not uploaded a second time
     if (st)
-      st = this->CL.Alloc(this->Next, field, initial.data.data(), "the media radiance");
+      st = this->CL.Alloc(this->Next, field, nullptr, "the media radiance");
+    if (st && field > 0)
+      st = this->CL.CopyBuffer(this->Cur, this->Next, field, "the media radiance");
     if (st)
       st = this->CL.Alloc(this->Source, field, source.data.data(), "the source");
     if (st)
