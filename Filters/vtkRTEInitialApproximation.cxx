@@ -658,7 +658,9 @@ struct vtkRTEInitialApproximation::Run
     }
     if (this->Slab.parallel.distributed && rtevtk::AgreeAll(this->Slab.parallel, ok))
     {
-      rte::Status st = rte::ApplyMediaGuess(this->Problem, this->Options, this->Result, &comm);
+      // the solve on this rank's GPU where its backend has one (every rank alike), as on one rank
+      rte::Status st = rte::ApplyMediaGuess(this->Problem, this->Options, this->Result, &comm,
+        this->Backend->Kind() == rte::BackendKind::CPU ? nullptr : this->Backend.get());
       ok = st.Ok();
       this->Message = st.message;
     }

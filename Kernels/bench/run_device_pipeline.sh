@@ -23,7 +23,7 @@ build() { # src dir, build dir, targets
   cmake --build "$2" -j"$(nproc)" --target $3 > "$2.build.log" 2>&1 || { tail -30 "$2.build.log"; return 1; }
 }
 T0=$(date +%s)
-TESTS="rte_test_physics rte_test_hardcases rte_test_backends rte_test_acceleration rte_test_effects"
+TESTS="rte_test_physics rte_test_hardcases rte_test_backends rte_test_acceleration rte_test_effects rte_test_random_scenes rte_test_optical_depth rte_test_near_light"
 build Kernels /tmp/rte-after "rte_pipeline_bench $TESTS" &
 PA=$!
 if [ -n "$BEFORE" ]; then build "$BEFORE" /tmp/rte-before rte_pipeline_bench & PB=$!; wait $PB || exit 1; fi

@@ -247,6 +247,11 @@ Status Backend::SolveDiffusionSystem(const DiffusionSystem&, std::vector<double>
   return Status::Error(ErrorCode::BackendUnavailable, this->Description() + " has no device-side diffusion solve");
 }
 
+Status Backend::CollidedFaceFluxes(const RteCollidedGeometry&, const std::vector<double>&, std::vector<double>*)
+{
+  return Status::Error(ErrorCode::BackendUnavailable, this->Description() + " computes no face fluxes on a device");
+}
+
 Status IterationSession::AccumulateDecadeSums(std::size_t begin, std::size_t end, bool measure,
                                               DecadeSums& sums)
 {

@@ -236,8 +236,10 @@ Status FinishInitialApproximationTogether(const SlabRunOptions& opt, const std::
     return st;
   OnEverySlab(n, [&](int s) {
     const Clock::time_point t0 = Clock::now();
+    // on the slab's GPU where its backend has one, as RunInitialApproximation does on one slab
+    Backend& b = *states[s].backend;
     statuses[s] = ApplyMediaGuess(states[s].problem, opt.pipeline.initial, states[s].initial,
-                                  comms[s].get());
+                                  comms[s].get(), b.Kind() == BackendKind::CPU ? nullptr : &b);
     result.slabs[s].initialSeconds += Since(t0);
   });
   return FirstFailure(statuses);

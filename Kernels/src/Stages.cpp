@@ -47,6 +47,14 @@ void ForEachStoredPoint(std::size_t n, const F& f)
   });
 }
 
+// The backend whose device takes the host-side parts of InitialApproximation it can (the face
+// fluxes of the collided source, the diffusion solve's iterations): none for the CPU backend,
+// whose device is the host
+Backend* DeviceOf(Backend& backend)
+{
+  return backend.Kind() == BackendKind::CPU ? nullptr : &backend;
+}
+
 void MarchFieldLayers(const Problem& problem, int kBegin, int kEnd, std::vector<float>& out)
 {
   const std::size_t layer = problem.LayerPoints();
@@ -113,6 +121,10 @@ void BuildCollidedSource(const Problem& problem, const std::vector<RteLight>& li
   rtePlaneStepLengths(lat.sx, lat.sy, lat.sz, stepLength);
   const std::size_t row = static_cast<std::size_t>(lat.nx);
   const std::size_t layer = row * static_cast<std::size_t>(lat.ny);
+  // a uniform phase function's kernel once
+  float uniformKappa[5];
+  const float uniformGamma = problem.uniformAnisotropy
+    ? rtePhaseKernel(problem.phaseTable.data(), problem.anisotropy[0], uniformKappa) : 0.0f;
   ForEachStoredPoint(n, [&](std::size_t p) {
     const int k = static_cast<int>(p / layer);
     const int j = static_cast<int>((p % layer) / row);
@@ -121,10 +133,14 @@ void BuildCollidedSource(const Problem& problem, const std::vector<RteLight>& li
     const float albedo = problem.albedo[p];
     if (!scatters[p] || !(albedo > 0.0f))
       return;
-    const float g = problem.uniformAnisotropy ? problem.anisotropy[0] : problem.anisotropy[p];
     float kappa[5];
-    const float gamma = rtePhaseKernel(problem.phaseTable.data(), g, kappa);
-    // what the update injects per unit Q_e in each direction (half steps at the boundary)
+    const float gamma = problem.uniformAnisotropy
+      ? uniformGamma
+      : rtePhaseKernel(problem.phaseTable.data(), problem.anisotropy[p], kappa);
+    // what the update injects per unit Q_e in each direction (half steps at the boundary): one
+    // value per plane and step kind, each computed once
+    float beam[3][2];
+    int have[3] = { 0, 0, 0 };
     float unit[RTE_NUM_DIRS];
     for (int d = 0; d < RTE_NUM_DIRS; ++d)
     {
@@ -132,7 +148,13 @@ void BuildCollidedSource(const Problem& problem, const std::vector<RteLight>& li
       rteDirectionOffset(d, &ox, &oy, &oz);
       const int a = i - ox, b = j - oy, c = k - oz;
       const int half = (a < 0 || a >= lat.nx || b < 0 || b >= lat.ny || c < 0 || c >= lat.nz) ? 1 : 0;
-      unit[d] = rteSourceBeamPower(sigmaT, stepLength[rteDirectionPlane(d)], volume, half);
+      const int plane = rteDirectionPlane(d);
+      if (!(have[plane] & (1 << half)))
+      {
+        beam[plane][half] = rteSourceBeamPower(sigmaT, stepLength[plane], volume, half);
+        have[plane] |= 1 << half;
+      }
+      unit[d] = beam[plane][half];
     }
     double q[RTE_NUM_DIRS] = { 0 };
     const RteVec3 x = rteVec3(i * lat.sx, j * lat.sy, (k + lat.kGlobal) * lat.sz);
@@ -167,12 +189,12 @@ void BuildCollidedSource(const Problem& problem, const std::vector<RteLight>& li
 } // namespace
 
 void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opticalDepth,
-                           RadianceField& source, std::vector<double>* scattered)
+                           RadianceField& source, std::vector<double>* scattered, Backend* device)
 {
   const int numLights = static_cast<int>(problem.lights.size());
   std::vector<std::vector<double>> collided(static_cast<std::size_t>(numLights));
   for (int l = 0; l < numLights; ++l)
-    collided[l] = CollidedPower(problem, opticalDepth, l).power;
+    collided[l] = CollidedPower(problem, opticalDepth, l, device).power;
   BuildCollidedSource(problem, problem.lights, collided, source, scattered);
 }
 
@@ -447,7 +469,7 @@ Status MarchVirtualLights(Backend& backend, const Problem& problem,
       return st;
     for (int v = 0; v < static_cast<int>(vp.lights.size()); ++v)
     {
-      std::vector<double> c = CollidedPower(vp, vr.opticalDepth, v).power;
+      std::vector<double> c = CollidedPower(vp, vr.opticalDepth, v, DeviceOf(backend)).power;
       ForEachStoredPoint(n, [&](std::size_t p) {
         const double sigmaT = problem.extinction[p];
         if (sigmaT > 0.0)
@@ -474,7 +496,7 @@ Status NearLightScattering(Backend& backend, const Problem& problem,
   const int numLights = static_cast<int>(problem.lights.size());
   std::vector<std::vector<double>> collided(static_cast<std::size_t>(numLights));
   for (int l = 0; l < numLights; ++l)
-    collided[l] = CollidedPower(problem, result.opticalDepth, l).power;
+    collided[l] = CollidedPower(problem, result.opticalDepth, l, DeviceOf(backend)).power;
   // A slab sums the scattered power of the near cells it owns; the sums over the ranks give
   // every rank the same virtual lights, in the same order (light, then cell).
   std::vector<std::array<int, 6>> boxes;
@@ -580,7 +602,7 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
       return st;
   }
   else
-    ComputeCollidedSource(problem, result.opticalDepth, result.source, &scattered);
+    ComputeCollidedSource(problem, result.opticalDepth, result.source, &scattered, DeviceOf(backend));
   result.scatteredPower.assign(scattered.begin(), scattered.end());
   result.collidedSeconds = Since(t0);
   result.guessUsed = MediaGuess::Analytic;
@@ -591,9 +613,7 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   result.diffusionSeconds = 0.0;
   if (StoresWholeGrid(problem))
   {
-    // (the CPU backend's device is the host: its solve is the host's)
-    st = ApplyMediaGuess(problem, options, result, nullptr,
-                         backend.Kind() == BackendKind::CPU ? nullptr : &backend);
+    st = ApplyMediaGuess(problem, options, result, nullptr, DeviceOf(backend));
     // the march left the guess empty (directTermOnly); no diffusion guess replaced it: zero
     if (st && result.mediaRadiance.points != problem.StoredPoints())
       result.mediaRadiance.Resize(problem.StoredPoints());

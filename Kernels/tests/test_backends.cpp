@@ -4,6 +4,7 @@
 // Usage: rte_test_backends OpenCL|CUDA   (exit 77 = skipped: backend not available)
 #include "Check.h"
 
+#include "rte/Collided.h"
 #include "rte/Compare.h"
 #include "rte/Diffusion.h"
 #include "rte/Backend.h"
@@ -295,6 +296,36 @@ int main(int argc, char** argv)
       RTE_CHECK(device.solvedOn == "host" && !device.deviceNote.empty(),
                 "without a device-side solve the host solves it and the note says why (%s, %s)",
                 device.solvedOn.c_str(), device.deviceNote.c_str());
+  }
+
+  // The collided source's face fluxes on the backend's device (Backend::CollidedFaceFluxes; the
+  // host's elsewhere) against the host's: every cell's collided power within 1e-10 (relative L2;
+  // the same double-precision formulas, the device's atan, exp and fused multiply-adds), the
+  // escaped power within 1e-10 relative, for the cloud's three lights
+  {
+    rte::Problem problem;
+    RTE_CHECK(rte::MakeProblem(cloud, rte::Slab(), problem).Ok(), "MakeProblem");
+    rte::InitialApproximationResult init;
+    const rte::Status ist = rte::RunInitialApproximation(*cpu, problem, rte::BuildMarchField(problem),
+                                                         rte::InitialApproximationOptions(), init);
+    RTE_CHECK(ist.Ok(), "InitialApproximation: %s", ist.message.c_str());
+    double worst = 0.0, worstEscaped = 0.0;
+    bool allOnDevice = true;
+    for (int l = 0; ist && l < static_cast<int>(problem.lights.size()); ++l)
+    {
+      const rte::CollidedResult host = rte::CollidedPower(problem, init.opticalDepth, l);
+      const rte::CollidedResult dev = rte::CollidedPower(problem, init.opticalDepth, l, other.get());
+      allOnDevice = allOnDevice && dev.facesOnDevice;
+      worst = std::max(worst, RelativeL2(dev.power, host.power));
+      worstEscaped = std::max(worstEscaped, std::fabs(dev.escaped - host.escaped) / std::max(host.escaped, 1e-300));
+    }
+    RTE_REPORT("collided power with the face fluxes on %s: largest relative L2 against the host's %.2e, escaped "
+               "power %.2e (tolerance 1e-10)", allOnDevice ? other->Description().c_str() : "the host",
+               worst, worstEscaped);
+    RTE_CHECK(worst <= 1e-10 && worstEscaped <= 1e-10, "the device's face fluxes differ from the host's: %.3e / %.3e",
+              worst, worstEscaped);
+    RTE_CHECK(allOnDevice == (other->Kind() == rte::BackendKind::CUDA),
+              "the face fluxes ran on the device: %d (CUDA has them, the others not)", allOnDevice ? 1 : 0);
   }
 
   // memory check: refused with both numbers

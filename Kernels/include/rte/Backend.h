@@ -4,6 +4,7 @@
 // rte/Physics.h; it owns no physics of its own. The stages (rte/Stages.h) drive a backend.
 #pragma once
 
+#include "rte/CollidedKernels.h"
 #include "rte/DecadeBins.h"
 #include "rte/Problem.h"
 #include "rte/Status.h"
@@ -239,6 +240,13 @@ public:
   // and the host solves it.
   virtual Status SolveDiffusionSystem(const DiffusionSystem& system, std::vector<double>& x,
                                       int& iterations, double& relativeResidual);
+
+  // The direct light's flux through every face of the stored lattice (rte/Collided.h), on the
+  // device: flux[a] for the planes normal to axis a, [plane][v][u] as CollidedPower lays them out
+  // (rteCollidedFaceFlux, rte/CollidedKernels.h), from `ratio` (tau / l per stored point). The
+  // default returns ErrorCode::BackendUnavailable and the host computes them.
+  virtual Status CollidedFaceFluxes(const RteCollidedGeometry& geometry, const std::vector<double>& ratio,
+                                    std::vector<double> flux[3]);
 };
 
 // The backends compiled into this build, in Auto's order of preference.

@@ -26,18 +26,31 @@
 
 namespace rte
 {
+class Backend; // rte/Backend.h
 
 struct CollidedResult
 {
   std::vector<double> power; // per stored point: the direct light's collisions in its cell (solver units)
   double escaped = 0.0;      // uncollided power leaving through the domain's faces (owned cells)
   double entered = 0.0;      // uncollided power entering through the domain's faces (owned cells)
+  bool facesOnDevice = false; // the face fluxes came from the backend's device
 };
 
+// Face fluxes go to a device only for lights within this many smallest spacings of the domain:
+// a face's solid angle is a difference of arctangents of nearly equal values, which cancel as
+// (face size / distance)^2, so the device's arctangent (2 ulp, against the host's correctly
+// rounded one) moves a far light's fluxes by more than the backends agree to (1.0e-4 at 1e6
+// spacings, measured on the H100; about 1e-16 (distance / size)^2 in general: 1e-8 at this bound).
+constexpr double kDeviceFaceFluxMaxDistance = 1e4;
+
 // For light `light` of `problem`, from the optical depths `opticalDepth` (numLights per stored
-// point, interleaved, as InitialApproximation returns them).
+// point, interleaved, as InitialApproximation returns them). With `device`, the face fluxes
+// (rteCollidedFaceFlux, rte/CollidedKernels.h: one per face, the bulk of the work) are computed
+// on that backend's device where it can (Backend::CollidedFaceFluxes) and the light is within
+// kDeviceFaceFluxMaxDistance of the domain, else on the host's threads; the cells' sums are the
+// host's either way.
 CollidedResult CollidedPower(const Problem& problem, const std::vector<float>& opticalDepth,
-                             int light);
+                             int light, Backend* device = nullptr);
 
 // Solid angle of the rectangle [u1, u2] x [v1, v2] of a plane at signed distance d from the
 // light along the plane's normal (u, v relative to the foot of the perpendicular); it has the

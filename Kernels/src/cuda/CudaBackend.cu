@@ -5,6 +5,7 @@
 // Device choice: device 0, or RTE_CUDA_DEVICE=N.
 #include "rte/Acceleration.h"
 #include "rte/Backend.h"
+#include "rte/CollidedKernels.h"
 #include "rte/DecadeBins.h"
 #include "rte/Diffusion.h"
 #include "rte/DiffusionKernels.h"
@@ -402,6 +403,25 @@ __global__ void __launch_bounds__(kDiffThreads) DiffReduceKernel(const double* p
   }
   if (threadIdx.x == 0)
     *out = s[0];
+}
+
+// ---------------------------------------------------------------- the collided source's faces
+// (Backend::CollidedFaceFluxes, rte/Collided.h): one thread per face of the planes normal to
+// axis a, [plane][v][u] as the host lays them out, around rteCollidedFaceFlux.
+constexpr int kFaceThreads = 128;
+__global__ void __launch_bounds__(kFaceThreads) CollidedFaceFluxKernel(RteCollidedGeometry g, const double* ratio,
+                                                                       int a, long long count, double* flux)
+{
+  const long long t = blockIdx.x * static_cast<long long>(kFaceThreads) + threadIdx.x;
+  if (t >= count)
+    return;
+  const int b = (a + 1) % 3, c = (a + 2) % 3;
+  const long long faces = static_cast<long long>(g.Dims[b]) * g.Dims[c];
+  const int f = static_cast<int>(t / faces);
+  const long long rest = t % faces;
+  const int v = static_cast<int>(rest / g.Dims[b]), u = static_cast<int>(rest % g.Dims[b]);
+  const double x = (f - 0.5 + (a == 2 ? g.KOffset : 0)) * g.S[a];
+  flux[t] = rteCollidedFaceFlux(&g, ratio, a, b, c, x, u, v);
 }
 
 __global__ void MediaViewKernel(long long count, RteParams prm, RteCamera cam, const float* radiance,
@@ -1348,6 +1368,39 @@ public:
       return mem;
     CudaDiffusion solver;
     return solver.Solve(system, x, iterations, relativeResidual);
+  }
+
+  Status CollidedFaceFluxes(const RteCollidedGeometry& g, const std::vector<double>& ratio,
+                            std::vector<double> flux[3]) override
+  {
+    RTE_CUDA_CHECK(cudaSetDevice(this->Device), "cudaSetDevice");
+    const std::size_t n = static_cast<std::size_t>(g.Dims[0]) * g.Dims[1] * g.Dims[2];
+    if (ratio.size() != n || n == 0)
+      return Status::Error(ErrorCode::InvalidState, "the face fluxes' tau / l field has " + std::to_string(ratio.size()) +
+        " values for " + std::to_string(n) + " stored points");
+    std::size_t most = 0;
+    for (int a = 0; a < 3; ++a)
+      most = std::max(most, static_cast<std::size_t>(g.Dims[a] + 1) * g.Dims[(a + 1) % 3] * g.Dims[(a + 2) % 3]);
+    const Status mem = CheckMemory(*this, "the collided source's face fluxes on the GPU", (n + most) * 8);
+    if (!mem)
+      return mem;
+    DeviceBuffer r, out;
+    Status st = Alloc(r, n * 8, ratio.data(), "the face fluxes' optical depths");
+    if (st)
+      st = Alloc(out, most * 8, nullptr, "the face fluxes");
+    for (int a = 0; a < 3 && st; ++a)
+    {
+      const long long count = static_cast<long long>(g.Dims[a] + 1) * g.Dims[(a + 1) % 3] * g.Dims[(a + 2) % 3];
+      CollidedFaceFluxKernel<<<static_cast<unsigned>((count + kFaceThreads - 1) / kFaceThreads), kFaceThreads>>>(
+        g, static_cast<const double*>(r.ptr), a, count, static_cast<double*>(out.ptr));
+      st = LaunchCheck("the face fluxes");
+      if (st)
+      {
+        flux[a].resize(static_cast<std::size_t>(count));
+        st = rte::Download(out, static_cast<std::size_t>(count) * 8, flux[a].data(), "the face fluxes");
+      }
+    }
+    return st;
   }
 
   Status Render(const Problem& problem, const RenderInputs& inputs, const RteCamera& camera,
