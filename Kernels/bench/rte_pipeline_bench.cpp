@@ -38,6 +38,7 @@ struct StageTimes
 {
   double problem = 0, init = 0, march = 0, collided = 0, guess = 0, iterate = 0, render = 0;
   double session = 0, decades = 0, download = 0; // inside iterate
+  double faces = 0, virtualMarch = 0, shares = 0; // inside collided
   int iterations = 0, decadeChecks = 0;
   std::string stop;
   double Total() const { return problem + init + iterate + render; }
@@ -67,6 +68,9 @@ rte::Status RunOnce(rte::Backend& backend, const rte::Scene& scene, bool warm,
   t.march = 1000.0 * init.marchSeconds;
   t.collided = 1000.0 * init.collidedSeconds;
   t.guess = 1000.0 * init.guessSeconds;
+  t.faces = 1000.0 * init.collidedFacesSeconds;
+  t.virtualMarch = 1000.0 * init.collidedVirtualMarchSeconds;
+  t.shares = 1000.0 * init.collidedSharesSeconds;
   rte::IterationOptions it;
   it.maxIterations = 2000;
   it.tolerance = 1e-5;
@@ -99,10 +103,10 @@ rte::Status RunOnce(rte::Backend& backend, const rte::Scene& scene, bool warm,
 
 void Print(const char* what, int index, const StageTimes& t)
 {
-  std::printf("%-13s %2d  problem %7.1f  InitialApproximation %8.1f (march %7.1f, collided %7.1f, "
-              "guess %7.1f)  FCCIteration %8.1f (%4d its, session %6.1f, %2d decade checks %6.1f, "
+  std::printf("%-13s %2d  problem %7.1f  InitialApproximation %8.1f (march %7.1f, collided %7.1f "
+              "[faces %6.1f, virtual march %5.1f, shares %5.1f], guess %7.1f)  FCCIteration %8.1f (%4d its, session %6.1f, %2d decade checks %6.1f, "
               "download %6.1f, %s)  render %7.1f  total %8.1f ms\n", what, index, t.problem, t.init,
-              t.march, t.collided, t.guess, t.iterate, t.iterations, t.session, t.decadeChecks,
+              t.march, t.collided, t.faces, t.virtualMarch, t.shares, t.guess, t.iterate, t.iterations, t.session, t.decadeChecks,
               t.decades, t.download, t.stop.c_str(), t.render, t.Total());
 }
 
@@ -110,7 +114,8 @@ void Json(std::ostream& o, const StageTimes& t)
 {
   o << "{\"problem_ms\": " << t.problem << ", \"initial_approximation_ms\": " << t.init
     << ", \"march_ms\": " << t.march << ", \"collided_source_ms\": " << t.collided
-    << ", \"media_guess_ms\": " << t.guess << ", \"fcc_iteration_ms\": " << t.iterate
+    << ", \"collided_faces_ms\": " << t.faces << ", \"collided_virtual_march_ms\": " << t.virtualMarch
+    << ", \"collided_shares_ms\": " << t.shares << ", \"media_guess_ms\": " << t.guess << ", \"fcc_iteration_ms\": " << t.iterate
     << ", \"iterations\": " << t.iterations << ", \"decade_checks\": " << t.decadeChecks
     << ", \"session_ms\": " << t.session << ", \"decade_check_ms\": " << t.decades
     << ", \"download_ms\": " << t.download

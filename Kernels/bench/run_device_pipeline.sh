@@ -44,4 +44,4 @@ for size in ${SIZES:-128x128x64}; do
   done
 done 2>&1 | tee -a "$OUT/pipeline.log"
 # one archive of the JSON (the device tool brings back a limited number of files)
-tar -czf "$OUT/pipeline-json.tgz" -C "$OUT" json && rm -rf "$OUT/json"
+tar -czf "$OUT/pipeline-json-$(echo ${SIZES:-128x128x64} | tr " " _).tgz" -C "$OUT" json && rm -rf "$OUT/json"

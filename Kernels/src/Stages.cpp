@@ -464,12 +464,16 @@ Status MarchVirtualLights(Backend& backend, const Problem& problem,
     InitialApproximationOptions vo = run;
     vo.directTermOnly = true;
     InitialApproximationResult vr;
+    const Clock::time_point tm = Clock::now();
     Status st = backend.InitialApproximation(vp, marchField, vo, vr, ProgressFunction());
+    result.collidedVirtualMarchSeconds += Since(tm);
     if (!st)
       return st;
     for (int v = 0; v < static_cast<int>(vp.lights.size()); ++v)
     {
+      const Clock::time_point tf = Clock::now();
       std::vector<double> c = CollidedPower(vp, vr.opticalDepth, v, DeviceOf(backend)).power;
+      result.collidedFacesSeconds += Since(tf);
       ForEachStoredPoint(n, [&](std::size_t p) {
         const double sigmaT = problem.extinction[p];
         if (sigmaT > 0.0)
@@ -495,8 +499,10 @@ Status NearLightScattering(Backend& backend, const Problem& problem,
 {
   const int numLights = static_cast<int>(problem.lights.size());
   std::vector<std::vector<double>> collided(static_cast<std::size_t>(numLights));
+  const Clock::time_point tf = Clock::now();
   for (int l = 0; l < numLights; ++l)
     collided[l] = CollidedPower(problem, result.opticalDepth, l, DeviceOf(backend)).power;
+  result.collidedFacesSeconds += Since(tf);
   // A slab sums the scattered power of the near cells it owns; the sums over the ranks give
   // every rank the same virtual lights, in the same order (light, then cell).
   std::vector<std::array<int, 6>> boxes;
@@ -514,7 +520,9 @@ Status NearLightScattering(Backend& backend, const Problem& problem,
     MarchVirtualLights(backend, problem, marchField, run, virtuals, result, lights, sources);
   if (!st)
     return st;
+  const Clock::time_point ts = Clock::now();
   BuildCollidedSource(problem, lights, sources, result.source, &scattered);
+  result.collidedSharesSeconds += Since(ts);
   result.nearLightVirtualLights = static_cast<int>(virtuals.size());
   result.nearLightScatteredFraction = sums.back() > 0.0 ? moved / sums.back() : 0.0;
   return Status::Success();
@@ -588,6 +596,7 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   result.opticalDepthUsed = run.opticalDepth;
   std::vector<double> scattered;
   result.nearLightFluence.clear();
+  result.collidedFacesSeconds = result.collidedVirtualMarchSeconds = result.collidedSharesSeconds = 0.0;
   result.nearLightVirtualLights = 0;
   result.nearLightScatteredFraction = 0.0;
   result.nearLightNote.clear();

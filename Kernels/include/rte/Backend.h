@@ -118,6 +118,11 @@ struct InitialApproximationResult
   double marchSeconds = 0.0;
   double collidedSeconds = 0.0;
   double guessSeconds = 0.0;
+  // inside collidedSeconds: the face fluxes of every light and virtual light (on the backend's
+  // device where it has them), the virtual lights' marches, and the 12 directions' shares
+  double collidedFacesSeconds = 0.0;
+  double collidedVirtualMarchSeconds = 0.0;
+  double collidedSharesSeconds = 0.0;
   std::vector<float> diffusionFluence; // phi of the diffusion solve per stored point
   std::vector<float> scatteredPower;   // albedo x the collided power per stored point (its source)
   // Near-light scattering (options.nearLightCells >= 0): the once-scattered fluence of the
