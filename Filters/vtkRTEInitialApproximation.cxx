@@ -763,6 +763,7 @@ struct vtkRTEInitialApproximation::Run
     // not on the backend's device when it has none
     rtevtk::SetFieldString(fd, "DiffusionSolvedOn", result.diffusionSolvedOn);
     rtevtk::SetFieldString(fd, "DiffusionDeviceNote", result.diffusionDeviceNote);
+    rtevtk::SetFieldString(fd, "CollidedDeviceNote", result.collidedDeviceNote);
     rtevtk::SetFieldString(fd, "Effects", rte::EffectsName(effects.chosen));
     rtevtk::SetFieldString(fd, "EffectsRequested", rte::EffectsName(effects.requested));
     rtevtk::SetFieldString(fd, "EffectsReport", effects.Report());

@@ -55,11 +55,21 @@ public:
     this->AddLightCell(out);
     // the face fluxes on the backend's device where it has them, else here
     std::vector<double> flux[3];
-    if (this->Device && this->DistanceToDomain() <= kDeviceFaceFluxMaxDistance &&
-        this->Device->CollidedFaceFluxes(this->G, this->Ratio, flux))
-      out.facesOnDevice = true;
+    if (this->Device && this->DistanceToDomain() <= kDeviceFaceFluxMaxDistance)
+    {
+      const Status st = this->Device->CollidedFaceFluxes(this->G, this->Ratio, flux);
+      out.facesOnDevice = st.Ok();
+      if (!st && st.code != ErrorCode::BackendUnavailable)
+        out.deviceNote = "the face fluxes were computed on the host: " + st.message;
+    }
+    // one axis at a time on the host (8 bytes per face, released after its deposit)
     for (int a = 0; a < 3; ++a)
-      this->DepositFaceFluxes(a, out.facesOnDevice ? flux[a] : this->FaceFluxes(a), out);
+    {
+      if (!out.facesOnDevice)
+        flux[a] = this->FaceFluxes(a);
+      this->DepositFaceFluxes(a, flux[a], out);
+      std::vector<double>().swap(flux[a]);
+    }
     // rounding can leave a cell of a vacuum or an unlit corner a hair below zero
     this->ForLayers(this->Lat.nz, [&](int k) {
       const std::size_t layer = static_cast<std::size_t>(this->Lat.nx) * this->Lat.ny;

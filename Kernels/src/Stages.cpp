@@ -189,12 +189,18 @@ void BuildCollidedSource(const Problem& problem, const std::vector<RteLight>& li
 } // namespace
 
 void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opticalDepth,
-                           RadianceField& source, std::vector<double>* scattered, Backend* device)
+                           RadianceField& source, std::vector<double>* scattered, Backend* device,
+                           std::string* deviceNote)
 {
   const int numLights = static_cast<int>(problem.lights.size());
   std::vector<std::vector<double>> collided(static_cast<std::size_t>(numLights));
   for (int l = 0; l < numLights; ++l)
-    collided[l] = CollidedPower(problem, opticalDepth, l, device).power;
+  {
+    CollidedResult c = CollidedPower(problem, opticalDepth, l, device);
+    if (deviceNote && deviceNote->empty())
+      *deviceNote = c.deviceNote;
+    collided[l] = std::move(c.power);
+  }
   BuildCollidedSource(problem, problem.lights, collided, source, scattered);
 }
 
@@ -472,8 +478,11 @@ Status MarchVirtualLights(Backend& backend, const Problem& problem,
     for (int v = 0; v < static_cast<int>(vp.lights.size()); ++v)
     {
       const Clock::time_point tf = Clock::now();
-      std::vector<double> c = CollidedPower(vp, vr.opticalDepth, v, DeviceOf(backend)).power;
+      CollidedResult cr = CollidedPower(vp, vr.opticalDepth, v, DeviceOf(backend));
       result.collidedFacesSeconds += Since(tf);
+      if (result.collidedDeviceNote.empty())
+        result.collidedDeviceNote = cr.deviceNote;
+      std::vector<double> c = std::move(cr.power);
       ForEachStoredPoint(n, [&](std::size_t p) {
         const double sigmaT = problem.extinction[p];
         if (sigmaT > 0.0)
@@ -501,7 +510,12 @@ Status NearLightScattering(Backend& backend, const Problem& problem,
   std::vector<std::vector<double>> collided(static_cast<std::size_t>(numLights));
   const Clock::time_point tf = Clock::now();
   for (int l = 0; l < numLights; ++l)
-    collided[l] = CollidedPower(problem, result.opticalDepth, l, DeviceOf(backend)).power;
+  {
+    CollidedResult c = CollidedPower(problem, result.opticalDepth, l, DeviceOf(backend));
+    if (result.collidedDeviceNote.empty())
+      result.collidedDeviceNote = c.deviceNote;
+    collided[l] = std::move(c.power);
+  }
   result.collidedFacesSeconds += Since(tf);
   // A slab sums the scattered power of the near cells it owns; the sums over the ranks give
   // every rank the same virtual lights, in the same order (light, then cell).
@@ -597,6 +611,7 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   std::vector<double> scattered;
   result.nearLightFluence.clear();
   result.collidedFacesSeconds = result.collidedVirtualMarchSeconds = result.collidedSharesSeconds = 0.0;
+  result.collidedDeviceNote.clear();
   result.nearLightVirtualLights = 0;
   result.nearLightScatteredFraction = 0.0;
   result.nearLightNote.clear();
@@ -611,7 +626,8 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
       return st;
   }
   else
-    ComputeCollidedSource(problem, result.opticalDepth, result.source, &scattered, DeviceOf(backend));
+    ComputeCollidedSource(problem, result.opticalDepth, result.source, &scattered, DeviceOf(backend),
+                          &result.collidedDeviceNote);
   result.scatteredPower.assign(scattered.begin(), scattered.end());
   result.collidedSeconds = Since(t0);
   result.guessUsed = MediaGuess::Analytic;
@@ -777,6 +793,16 @@ Status ApplyMediaGuessUntimed(const Problem& problem, const InitialApproximation
       return st;
     DiffusionResult globalResult;
     st = SolveDiffusion(global, source, DiffusionOptions(), globalResult, ProgressFunction(), device);
+    // every rank must hold the same solution: where one rank's device did not solve it (no GPU
+    // backend, out of memory, a failure), every rank solves on its host (collective: all ranks
+    // get here)
+    const bool onDevice = st.Ok() && globalResult.solvedOn != "host";
+    const bool allOnDevice = communicator->AllAgree(onDevice);
+    if (onDevice && !allOnDevice)
+    {
+      st = SolveDiffusion(global, source, DiffusionOptions(), globalResult);
+      globalResult.deviceNote = "another rank did not solve on its device: every rank solved on the host";
+    }
     if (!st)
       return st;
     // this rank's stored layers (owned and ghosts)

@@ -123,6 +123,9 @@ struct InitialApproximationResult
   double collidedFacesSeconds = 0.0;
   double collidedVirtualMarchSeconds = 0.0;
   double collidedSharesSeconds = 0.0;
+  // why the backend's device did not compute the face fluxes where it was asked to (a failure:
+  // out of memory, a device error; the host computed them); empty otherwise
+  std::string collidedDeviceNote;
   std::vector<float> diffusionFluence; // phi of the diffusion solve per stored point
   std::vector<float> scatteredPower;   // albedo x the collided power per stored point (its source)
   // Near-light scattering (options.nearLightCells >= 0): the once-scattered fluence of the
@@ -248,8 +251,9 @@ public:
 
   // The direct light's flux through every face of the stored lattice (rte/Collided.h), on the
   // device: flux[a] for the planes normal to axis a, [plane][v][u] as CollidedPower lays them out
-  // (rteCollidedFaceFlux, rte/CollidedKernels.h), from `ratio` (tau / l per stored point). The
-  // default returns ErrorCode::BackendUnavailable and the host computes them.
+  // (rteCollidedFaceFlux, rte/CollidedKernels.h), from `ratio` (tau / l per stored point): the
+  // three axes' 8 bytes per face each come back together. The default returns
+  // ErrorCode::BackendUnavailable and the host computes them (one axis at a time).
   virtual Status CollidedFaceFluxes(const RteCollidedGeometry& geometry, const std::vector<double>& ratio,
                                     std::vector<double> flux[3]);
 };

@@ -22,6 +22,7 @@
 
 #include "rte/Problem.h"
 
+#include <string>
 #include <vector>
 
 namespace rte
@@ -34,6 +35,7 @@ struct CollidedResult
   double escaped = 0.0;      // uncollided power leaving through the domain's faces (owned cells)
   double entered = 0.0;      // uncollided power entering through the domain's faces (owned cells)
   bool facesOnDevice = false; // the face fluxes came from the backend's device
+  std::string deviceNote;     // why the device asked for did not compute them (a failure; empty otherwise)
 };
 
 // Face fluxes go to a device only for lights within this many smallest spacings of the domain:

@@ -86,10 +86,11 @@ std::vector<double> CollidedPowerAllLights(const Problem& problem,
 // for a light on a lattice point, a cell corner, the boundary or outside.
 // `scattered`, when given, receives albedo x the collided power per stored point (the source of
 // the diffusion solve, rte/Diffusion.h).
-// `device`: the backend whose device computes the face fluxes where it can (CollidedPower).
+// `device`: the backend whose device computes the face fluxes where it can (CollidedPower);
+// `deviceNote`, when given and empty, receives the first light's note of a device failure.
 void ComputeCollidedSource(const Problem& problem, const std::vector<float>& opticalDepth,
                            RadianceField& source, std::vector<double>* scattered = nullptr,
-                           Backend* device = nullptr);
+                           Backend* device = nullptr, std::string* deviceNote = nullptr);
 
 // ----------------------------------------------------------------- FCCIteration
 // When FCCIteration stops (IterationOptions::stoppingTest; FCCIteration's StoppingTest).

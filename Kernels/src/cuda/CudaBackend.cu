@@ -387,22 +387,13 @@ __global__ void DiffXpayKernel(long long n, const double* z, double beta, double
   if (p < n)
     d[p] = z[p] + beta * d[p];
 }
+// one block: thread t adds blocks t, t + kDiffThreads, ... in that order, then the block's tree
 __global__ void __launch_bounds__(kDiffThreads) DiffReduceKernel(const double* partials, long long blocks, double* out)
 {
   double v = 0.0;
   for (long long b = threadIdx.x; b < blocks; b += kDiffThreads)
     v += partials[b];
-  __shared__ double s[kDiffThreads];
-  s[threadIdx.x] = v;
-  __syncthreads();
-  for (int h = kDiffThreads / 2; h > 0; h >>= 1)
-  {
-    if (static_cast<int>(threadIdx.x) < h)
-      s[threadIdx.x] += s[threadIdx.x + h];
-    __syncthreads();
-  }
-  if (threadIdx.x == 0)
-    *out = s[0];
+  DiffBlockSum(v, out); // (blockIdx.x is 0: into out[0])
 }
 
 // ---------------------------------------------------------------- the collided source's faces
@@ -912,6 +903,10 @@ public:
     if (begin > end || end > this->Points)
       return Status::Error(ErrorCode::InvalidState, "the per-decade sums of points [" + std::to_string(begin) +
         ", " + std::to_string(end) + ") of " + std::to_string(this->Points));
+    if (this->HostDecadeSums) // the device's buffers could not be had at the first call
+      return this->IterationSession::AccumulateDecadeSums(begin, end, measure, sums);
+    if (measure && !this->HaveDecadeSnapshot)
+      return Status::Error(ErrorCode::InvalidState, "the per-decade sums were asked for before a snapshot");
     const long long n = static_cast<long long>(this->Points);
     const long long blocks = std::max<long long>(1, std::min<long long>(kDecadeMaxBlocks,
       (static_cast<long long>(end - begin) + kDecadeThreads - 1) / kDecadeThreads));
@@ -931,6 +926,15 @@ public:
       {
         (void)cudaGetLastError(); // pageable then
         this->HostDecade = nullptr;
+      }
+      if (!st && st.code == ErrorCode::OutOfMemory && !measure)
+      {
+        // the first call (the snapshot): the host's sums from here on (MeanRadiance read back)
+        this->DecadeNow.Release();
+        this->DecadeBefore.Release();
+        this->DecadeScratch.Release();
+        this->HostDecadeSums = true;
+        return this->IterationSession::AccumulateDecadeSums(begin, end, measure, sums);
       }
       if (!st)
       {
@@ -976,6 +980,7 @@ public:
       }
     }
     std::swap(this->DecadeNow.ptr, this->DecadeBefore.ptr); // now is the next check's snapshot
+    this->HaveDecadeSnapshot = true;
     return Status::Success();
   }
 
@@ -1018,6 +1023,8 @@ private:
   // scratch (allocated on its first call), and the result's pinned copy
   DeviceBuffer DecadeNow, DecadeBefore, DecadePowers, DecadeScratch;
   double* HostDecade = nullptr;
+  bool HaveDecadeSnapshot = false;
+  bool HostDecadeSums = false; // out of device memory at the first call: the default's sums
   std::unique_ptr<CudaSynthetic> Synthetic;
   double* HostResidual = nullptr; // pinned
   double PageableResidual[2] = { 0.0, 0.0 };
@@ -1029,8 +1036,11 @@ double CudaCopyBandwidth();
 
 
 // The diffusion solve's conjugate gradients and V-cycle on the GPU (Backend::SolveDiffusionSystem):
-// the algorithm of the host's SolveConjugateGradient and Multigrid (Diffusion.cpp), step for step,
-// over the levels the host assembled; 3 doubles come back per iteration (the dot products).
+// the algorithm of the host's SolveConjugateGradient and Multigrid (Diffusion.cpp: the same
+// smoothing, restriction and prolongation) over the levels the host assembled, down to a
+// smaller coarsest level (kDeviceDiffusionCoarsest cells and its dense inverse, where the host
+// stops at 512 with a Cholesky factor), so the two may take an iteration more or less and agree
+// to the tolerance, not to the bit; 3 doubles come back per iteration (the dot products).
 class CudaDiffusion
 {
 public:
