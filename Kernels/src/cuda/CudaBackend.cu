@@ -173,10 +173,24 @@ __global__ void __launch_bounds__(kReduceThreads) ReduceResidualKernel(const dou
 constexpr int kDecadeThreads = 256;
 constexpr int kDecadeValues = 2 * RTE_STOPPING_DECADES;
 constexpr long long kDecadeMaxBlocks = 1024;
+// the largest of the block's threads' values (every thread gets it)
+__device__ inline float DecadeBlockMax(float v)
+{
+  __shared__ float m[kDecadeThreads];
+  m[threadIdx.x] = v;
+  __syncthreads();
+  for (int s = kDecadeThreads / 2; s > 0; s >>= 1)
+  {
+    if (static_cast<int>(threadIdx.x) < s)
+      m[threadIdx.x] = fmaxf(m[threadIdx.x], m[threadIdx.x + s]);
+    __syncthreads();
+  }
+  return m[0];
+}
+
 __global__ void __launch_bounds__(kDecadeThreads) DecadeMaxKernel(long long begin, long long end,
                                                                   const float* now, float* blockMax)
 {
-  __shared__ float m[kDecadeThreads];
   float v = 0.0f;
   for (long long p = begin + blockIdx.x * static_cast<long long>(kDecadeThreads) + threadIdx.x; p < end;
        p += static_cast<long long>(gridDim.x) * kDecadeThreads)
@@ -185,36 +199,21 @@ __global__ void __launch_bounds__(kDecadeThreads) DecadeMaxKernel(long long begi
     if (x > 0.0f && isfinite(x))
       v = fmaxf(v, x);
   }
-  m[threadIdx.x] = v;
-  __syncthreads();
-  for (int s = kDecadeThreads / 2; s > 0; s >>= 1)
-  {
-    if (static_cast<int>(threadIdx.x) < s)
-      m[threadIdx.x] = fmaxf(m[threadIdx.x], m[threadIdx.x + s]);
-    __syncthreads();
-  }
+  const float m = DecadeBlockMax(v);
   if (threadIdx.x == 0)
-    blockMax[blockIdx.x] = m[0];
+    blockMax[blockIdx.x] = m;
 }
 
 // the top bin (-1: no positive value) from the blocks' maxima
 __global__ void __launch_bounds__(kDecadeThreads) DecadeTopKernel(const float* blockMax, long long blocks,
                                                                   const double* powers, int* top)
 {
-  __shared__ float m[kDecadeThreads];
   float v = 0.0f;
   for (long long b = threadIdx.x; b < blocks; b += kDecadeThreads)
     v = fmaxf(v, blockMax[b]);
-  m[threadIdx.x] = v;
-  __syncthreads();
-  for (int s = kDecadeThreads / 2; s > 0; s >>= 1)
-  {
-    if (static_cast<int>(threadIdx.x) < s)
-      m[threadIdx.x] = fmaxf(m[threadIdx.x], m[threadIdx.x + s]);
-    __syncthreads();
-  }
+  const float m = DecadeBlockMax(v);
   if (threadIdx.x == 0)
-    *top = m[0] > 0.0f ? rteDecadeBin(static_cast<double>(m[0]), powers) : -1;
+    *top = m > 0.0f ? rteDecadeBin(static_cast<double>(m), powers) : -1;
 }
 
 __global__ void __launch_bounds__(kDecadeThreads) DecadeSumKernel(long long begin, long long end,
