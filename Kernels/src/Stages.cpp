@@ -462,9 +462,12 @@ Status MarchVirtualLights(Backend& backend, const Problem& problem,
   result.nearLightFluence.assign(n, 0.0f);
   const std::size_t batch = 4;
   const double volume = static_cast<double>(lat.sx) * lat.sy * lat.sz;
+  // one copy of the problem for all batches (its medium is 12 bytes per point); only the lights change
+  Problem vp;
+  if (!virtuals.empty())
+    vp = problem;
   for (std::size_t b0 = 0; b0 < virtuals.size(); b0 += batch)
   {
-    Problem vp = problem;
     vp.lights.assign(virtuals.begin() + static_cast<std::ptrdiff_t>(b0),
                      virtuals.begin() + static_cast<std::ptrdiff_t>(std::min(virtuals.size(), b0 + batch)));
     InitialApproximationOptions vo = run;
@@ -636,6 +639,8 @@ Status RunInitialApproximationUnguarded(Backend& backend, const Problem& problem
   result.diffusionFluence.clear();
   result.diffusionIterations = 0;
   result.diffusionSeconds = 0.0;
+  result.diffusionSolvedOn.clear();
+  result.diffusionDeviceNote.clear();
   if (StoresWholeGrid(problem))
   {
     st = ApplyMediaGuess(problem, options, result, nullptr, DeviceOf(backend));
