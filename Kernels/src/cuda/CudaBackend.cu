@@ -164,6 +164,12 @@ __global__ void __launch_bounds__(kReduceThreads) ReduceResidualKernel(const dou
   }
 }
 
+// The global index of this thread in a 1-D launch (64-bit: grids of more than 2^31 elements)
+__device__ inline long long ThreadIndex()
+{
+  return static_cast<long long>(blockIdx.x) * blockDim.x + threadIdx.x;
+}
+
 // ---------------------------------------------------------------- the per-decade sums
 // (IterationSession::AccumulateDecadeSums) over the mean radiance of points [begin, end):
 // the largest value (its bin is the top one: max is exact in any order), then |now - before| and
@@ -281,7 +287,6 @@ __global__ void DecadeFinalKernel(const double* partials, long long blocks, cons
 // fixed tree and over the blocks in a fixed order (the same bits from run to run).
 constexpr int kDiffThreads = 256;
 constexpr long long kDiffMaxBlocks = 1024;
-__device__ inline long long DiffIndex() { return blockIdx.x * static_cast<long long>(blockDim.x) + threadIdx.x; }
 __device__ inline void DiffCell(RteDiffDims d, long long p, int& i, int& j, int& k)
 {
   i = static_cast<int>(p % d.nx);
@@ -290,14 +295,14 @@ __device__ inline void DiffCell(RteDiffDims d, long long p, int& i, int& j, int&
 }
 __global__ void DiffJacobiZeroKernel(long long n, double omega, const double* b, const double* diag, double* x)
 {
-  const long long p = DiffIndex();
+  const long long p = ThreadIndex();
   if (p < n)
     x[p] = rteDiffJacobiFromZero(omega, b[p], diag[p]);
 }
 __global__ void DiffJacobiKernel(RteDiffDims d, long long n, double omega, const double* diag, const float* G0,
                                  const float* G1, const float* G2, const double* x, const double* b, double* out)
 {
-  const long long p = DiffIndex();
+  const long long p = ThreadIndex();
   if (p >= n)
     return;
   int i, j, k;
@@ -307,7 +312,7 @@ __global__ void DiffJacobiKernel(RteDiffDims d, long long n, double omega, const
 __global__ void DiffApplyKernel(RteDiffDims d, long long n, const double* diag, const float* G0, const float* G1,
                                 const float* G2, const double* x, double* y)
 {
-  const long long p = DiffIndex();
+  const long long p = ThreadIndex();
   if (p >= n)
     return;
   int i, j, k;
@@ -317,7 +322,7 @@ __global__ void DiffApplyKernel(RteDiffDims d, long long n, const double* diag, 
 __global__ void DiffRestrictKernel(RteDiffDims c, long long nc, RteDiffDims f, const double* diag, const float* G0,
                                    const float* G1, const float* G2, const double* x, const double* b, double* bc)
 {
-  const long long C = DiffIndex();
+  const long long C = ThreadIndex();
   if (C >= nc)
     return;
   int ci, cj, ck;
@@ -326,7 +331,7 @@ __global__ void DiffRestrictKernel(RteDiffDims c, long long nc, RteDiffDims f, c
 }
 __global__ void DiffProlongKernel(RteDiffDims f, long long n, RteDiffDims c, const double* xc, double* xf)
 {
-  const long long p = DiffIndex();
+  const long long p = ThreadIndex();
   if (p >= n)
     return;
   int i, j, k;
@@ -335,7 +340,7 @@ __global__ void DiffProlongKernel(RteDiffDims f, long long n, RteDiffDims c, con
 }
 __global__ void DiffCoarsestKernel(long long m, const double* inverse, const double* b, double* x)
 {
-  const long long r = DiffIndex();
+  const long long r = ThreadIndex();
   if (r >= m)
     return;
   double v = 0.0;
@@ -362,7 +367,7 @@ __global__ void __launch_bounds__(kDiffThreads) DiffDotKernel(long long n, const
                                                               double* partials)
 {
   double v = 0.0;
-  for (long long p = DiffIndex(); p < n; p += static_cast<long long>(gridDim.x) * kDiffThreads)
+  for (long long p = ThreadIndex(); p < n; p += static_cast<long long>(gridDim.x) * kDiffThreads)
     v += a[p] * b[p];
   DiffBlockSum(v, partials);
 }
@@ -372,7 +377,7 @@ __global__ void __launch_bounds__(kDiffThreads) DiffUpdateKernel(long long n, do
                                                                  double* partials)
 {
   double v = 0.0;
-  for (long long p = DiffIndex(); p < n; p += static_cast<long long>(gridDim.x) * kDiffThreads)
+  for (long long p = ThreadIndex(); p < n; p += static_cast<long long>(gridDim.x) * kDiffThreads)
   {
     x[p] += alpha * d[p];
     r[p] -= alpha * Ad[p];
@@ -382,7 +387,7 @@ __global__ void __launch_bounds__(kDiffThreads) DiffUpdateKernel(long long n, do
 }
 __global__ void DiffXpayKernel(long long n, const double* z, double beta, double* d)
 {
-  const long long p = DiffIndex();
+  const long long p = ThreadIndex();
   if (p < n)
     d[p] = z[p] + beta * d[p];
 }
@@ -402,7 +407,7 @@ constexpr int kFaceThreads = 128;
 __global__ void __launch_bounds__(kFaceThreads) CollidedFaceFluxKernel(RteCollidedGeometry g, const double* ratio,
                                                                        int a, long long count, double* flux)
 {
-  const long long t = blockIdx.x * static_cast<long long>(kFaceThreads) + threadIdx.x;
+  const long long t = ThreadIndex();
   if (t >= count)
     return;
   const int b = (a + 1) % 3, c = (a + 2) % 3;
@@ -443,20 +448,16 @@ __global__ void RenderKernel(RteCamera cam, RteRenderParams rp, const float* ext
 // ---------------------------------------------------------------- the synthetic correction
 // One thread per element around rte/SyntheticKernels.h (the V-cycle and CG that launch these:
 // SyntheticAcceleration::CorrectOn).
-__device__ inline long long SynIndex()
-{
-  return static_cast<long long>(blockIdx.x) * blockDim.x + threadIdx.x;
-}
 __global__ void SynSnapshotKernel(long long n, long long stride, const float* radiance, float* before)
 {
-  const long long p = SynIndex();
+  const long long p = ThreadIndex();
   if (p < n)
     before[p] = rteSynMean(p, stride, radiance);
 }
 __global__ void SynMeanChangeKernel(long long n, long long stride, const float* radiance, const int* aggregate,
                                     float* before, float* change)
 {
-  const long long p = SynIndex();
+  const long long p = ThreadIndex();
   if (p < n)
     rteSynMeanChangeAt(p, stride, radiance, aggregate, before, change);
 }
@@ -464,52 +465,52 @@ __global__ void SynStencilKernel(RteSynStencil st, const float* __restrict__ G,
                                  const float* __restrict__ diag, const float* __restrict__ in,
                                  float* __restrict__ out)
 {
-  const long long p = SynIndex();
+  const long long p = ThreadIndex();
   if (p < st.n)
     out[p] = rteSynStencilAt(p, st, G, diag, in);
 }
 __global__ void SynRowKernel(long long n, const int* rowStart, const int* col, const float* cond,
                              const float* diag, const float* in, float* out)
 {
-  const long long i = SynIndex();
+  const long long i = ThreadIndex();
   if (i < n)
     out[i] = rteSynRowAt(i, rowStart, col, cond, diag, in);
 }
 __global__ void SynJacobiKernel(long long n, float omega, float* x, const float* b, const float* r,
                                 const float* diag)
 {
-  const long long i = SynIndex();
+  const long long i = ThreadIndex();
   if (i < n)
     rteSynJacobiAt(i, omega, x, b, r, diag);
 }
 __global__ void SynRestrictKernel(long long n, const int* memberStart, const int* members, const float* b,
                                   const float* r, float* coarse)
 {
-  const long long a = SynIndex();
+  const long long a = ThreadIndex();
   if (a < n)
     coarse[a] = rteSynRestrictAt(a, memberStart, members, b, r);
 }
 __global__ void SynProlongKernel(long long n, const int* aggregate, float* x, const float* coarse)
 {
-  const long long i = SynIndex();
+  const long long i = ThreadIndex();
   if (i < n)
     rteSynProlongAt(i, aggregate, x, coarse);
 }
 __global__ void SynDenseKernel(long long n, const float* inverse, const float* b, float* x)
 {
-  const long long i = SynIndex();
+  const long long i = ThreadIndex();
   if (i < n)
     x[i] = rteSynDenseAt(i, n, inverse, b);
 }
 __global__ void SynAxpyKernel(long long n, float* y, float a, const float* x)
 {
-  const long long i = SynIndex();
+  const long long i = ThreadIndex();
   if (i < n)
     y[i] += a * x[i];
 }
 __global__ void SynXpayKernel(long long n, float* y, const float* x, float b)
 {
-  const long long i = SynIndex();
+  const long long i = ThreadIndex();
   if (i < n)
     y[i] = x[i] + b * y[i];
 }
@@ -517,7 +518,7 @@ __global__ void SynXpayKernel(long long n, float* y, const float* x, float b)
 __global__ void __launch_bounds__(kBlock) SynDotKernel(long long n, const float* a, const float* b, float* partials)
 {
   float s = 0.0f;
-  for (long long i = SynIndex(); i < n; i += static_cast<long long>(gridDim.x) * blockDim.x)
+  for (long long i = ThreadIndex(); i < n; i += static_cast<long long>(gridDim.x) * blockDim.x)
     s += a[i] * b[i];
   for (int o = 16; o > 0; o >>= 1)
     s += __shfl_down_sync(0xffffffffu, s, o);
@@ -536,7 +537,7 @@ __global__ void __launch_bounds__(kBlock) SynDotKernel(long long n, const float*
 __global__ void SynFinishKernel(long long n, long long stride, const int* aggregate, const float* x,
                                 const float* change, float* before, float* radiance, int nonNegative)
 {
-  const long long p = SynIndex();
+  const long long p = ThreadIndex();
   if (p < n)
     rteSynFinishAt(p, stride, aggregate, x, change, before, radiance, nonNegative);
 }
